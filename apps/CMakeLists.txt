@@ -1,0 +1,6 @@
+# Each app is a thin layer over the library: flags (CLI11), library calls, exit code.
+foreach(app IN ITEMS magcal_fit magcal_log magcal_sim)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${app}/CMakeLists.txt)
+    add_subdirectory(${app})
+  endif()
+endforeach()

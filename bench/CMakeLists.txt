@@ -1,0 +1,1 @@
+# Google Benchmark programs. Speed targets live here, never in unit tests.

@@ -1,0 +1,63 @@
+/* The serial line protocol between a magnetometer streamer (our LPC1768 firmware, or any
+ * board) and magcal_log. C-compatible: the firmware includes this header too.
+ *
+ * Lines end in LF or CRLF and are at most MAGCAL_PROTOCOL_MAX_LINE bytes, terminator
+ * excluded. Three kinds:
+ *   "MagX,MagY,MagZ"                    plain sample, e.g. "-12.34,5.60,-40.15"
+ *   "$MAG,<seq>,<x>,<y>,<z>*<HH>"       framed sample: seq is a decimal uint32 that
+ *                                        increments by one per sample (wrapping), HH is
+ *                                        the XOR of every byte between '$' and '*', as
+ *                                        two upper-case hex digits (as NMEA 0183)
+ *   "# text"                            device message, shown to the user, not data
+ * Sample values are decimal numbers in the device's units (uT for our firmware).
+ */
+#ifndef MAGCAL_PROTOCOL_H_
+#define MAGCAL_PROTOCOL_H_
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define MAGCAL_PROTOCOL_MAX_LINE 120
+
+typedef enum {
+  MAGCAL_LINE_SAMPLE = 0,     /* plain or framed sample; see has_seq */
+  MAGCAL_LINE_MESSAGE,        /* "# ..." device message */
+  MAGCAL_LINE_EMPTY,          /* empty or whitespace only */
+  MAGCAL_LINE_BAD_SYNTAX,     /* not a sample, not a message: garbage */
+  MAGCAL_LINE_BAD_CHECKSUM,   /* framed, but the checksum does not match */
+  MAGCAL_LINE_BAD_VALUE,      /* a value is not finite or out of range */
+  MAGCAL_LINE_TOO_LONG        /* longer than MAGCAL_PROTOCOL_MAX_LINE */
+} magcal_line_kind;
+
+typedef struct {
+  float x, y, z;    /* sample, device units (uT) */
+  uint32_t seq;     /* sequence number, when has_seq */
+  int has_seq;      /* 1 for a framed line, 0 for a plain one */
+} magcal_sample;
+
+/* Classifies and parses one line without its terminator (a trailing '\r' is ignored).
+ * `line` need not be NUL terminated. Fills *sample only for MAGCAL_LINE_SAMPLE. */
+magcal_line_kind magcal_protocol_parse(const char* line, size_t length, magcal_sample* sample);
+
+/* XOR of `length` bytes. */
+uint8_t magcal_protocol_checksum(const char* bytes, size_t length);
+
+/* Format a line with "\r\n" into buffer (capacity bytes, NUL terminated), with two
+ * decimals (0.01 uT). No printf, no floats beyond multiply and round: fit for firmware.
+ * Return the length written without the NUL, or 0 if it does not fit. */
+size_t magcal_protocol_format_plain(char* buffer, size_t capacity, float x, float y, float z);
+size_t magcal_protocol_format_framed(char* buffer, size_t capacity, uint32_t seq, float x,
+                                     float y, float z);
+
+/* A short name for a line kind, e.g. "bad checksum". */
+const char* magcal_line_kind_name(magcal_line_kind kind);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* MAGCAL_PROTOCOL_H_ */

@@ -1,0 +1,37 @@
+# The magcal library. Public headers in include/magcal; everything here is
+# magcal::internal. Eigen is PUBLIC (calibration.h uses it); Ceres is PRIVATE.
+
+# Header-only target for code that only applies a calibration: Eigen, nothing else.
+add_library(magcal_calibration INTERFACE)
+add_library(magcal::calibration ALIAS magcal_calibration)
+target_include_directories(magcal_calibration INTERFACE
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(magcal_calibration INTERFACE Eigen3::Eigen)
+target_compile_features(magcal_calibration INTERFACE cxx_std_17)
+set_target_properties(magcal_calibration PROPERTIES EXPORT_NAME calibration)
+
+configure_file(version.h.in ${PROJECT_BINARY_DIR}/include/magcal/version.h @ONLY)
+
+add_library(magcal
+  version.cc
+)
+add_library(magcal::magcal ALIAS magcal)
+target_include_directories(magcal
+  PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE
+    ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(magcal
+  PUBLIC Eigen3::Eigen
+  PRIVATE Ceres::ceres nlohmann_json::nlohmann_json)
+target_compile_features(magcal PUBLIC cxx_std_17)
+target_compile_options(magcal PRIVATE
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+set_target_properties(magcal PROPERTIES
+  VERSION ${PROJECT_VERSION}
+  SOVERSION ${PROJECT_VERSION_MAJOR}
+  POSITION_INDEPENDENT_CODE ON)

@@ -1,0 +1,23 @@
+include(GoogleTest)
+
+# Real recordings live outside the repository; tests that use them skip when absent.
+set(MAGCAL_REAL_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data/real" CACHE PATH
+    "Folder of real recordings (../shared/data/real); tests skip when it is absent")
+
+# magcal_add_test(<name> SOURCES <files...> [LIBRARIES <targets...>] [LABELS <labels...>])
+# One GoogleTest executable, discovered test by test by ctest.
+function(magcal_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBRARIES;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE magcal::magcal GTest::gtest GTest::gmock
+                        GTest::gtest_main ${ARG_LIBRARIES})
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src
+                             ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    MAGCAL_REAL_DATA_DIR="${MAGCAL_REAL_DATA_DIR}"
+    MAGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set(labels unit ${ARG_LABELS})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
+endfunction()
+
+magcal_add_test(calibration_test SOURCES calibration_test.cc)

@@ -15,6 +15,7 @@ set_target_properties(magcal_calibration PROPERTIES EXPORT_NAME calibration)
 configure_file(version.h.in ${PROJECT_BINARY_DIR}/include/magcal/version.h @ONLY)
 
 add_library(magcal
+  simulate.cc
   version.cc
 )
 add_library(magcal::magcal ALIAS magcal)

@@ -21,3 +21,15 @@ function(magcal_add_test name)
 endfunction()
 
 magcal_add_test(calibration_test SOURCES calibration_test.cc)
+magcal_add_test(simulate_test SOURCES simulate_test.cc)
+
+# The bundled sample is the simulator's output, byte for byte: regenerate and compare.
+if(TARGET magcal_sim)
+  add_test(NAME bundled_sample_is_reproducible
+    COMMAND ${CMAKE_COMMAND}
+      -DSIM=$<TARGET_FILE:magcal_sim>
+      -DEXPECTED=${PROJECT_SOURCE_DIR}/examples/data/mpu9250_sample.csv
+      -DOUTPUT=${CMAKE_CURRENT_BINARY_DIR}/regenerated_sample.csv
+      -P ${CMAKE_CURRENT_SOURCE_DIR}/regenerate_sample.cmake)
+  set_tests_properties(bundled_sample_is_reproducible PROPERTIES LABELS "unit")
+endif()

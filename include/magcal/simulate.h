@@ -9,10 +9,11 @@
 #ifndef MAGCAL_SIMULATE_H_
 #define MAGCAL_SIMULATE_H_
 
-#include <cstdint>
-#include <vector>
-
 #include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include "magcal/calibration.h"
 
@@ -22,8 +23,10 @@ enum class Trajectory {
   kTumble,           // random orientations over all of SO(3): the field covers the sphere
   kFigureEight,      // the figure-eight hand motion: yaw sweeps with +-90 deg pitch/roll
   kYawOnly,          // yaw all round, tilt within +-max_tilt_deg (a device kept flat)
-  kUpperHemisphere,  // any yaw, tilt up to 90 deg: the device is never turned upside down
-  kCap,              // field directions within cap_half_angle_deg of one direction
+  kUpperHemisphere,  // any yaw, tilt up to 90 deg: the device is never turned upside
+                     // down. With inclination_deg = -90 (field straight up) the field
+                     // directions fill exactly the upper hemisphere of the sensor frame.
+  kCap,  // field directions within cap_half_angle_deg of one random direction
 };
 
 const char* to_string(Trajectory trajectory);
@@ -35,6 +38,7 @@ struct SimulationOptions {
   Trajectory trajectory = Trajectory::kTumble;
   std::int64_t samples = 14326;  // the thesis's example size
   // Inclination of the world field below the horizon, degrees. 60: mid-latitude Europe.
+  // World frame: x north, y west, z up.
   double inclination_deg = 60.0;
   // Tilt limit for kYawOnly, degrees.
   double max_tilt_deg = 20.0;
@@ -59,6 +63,9 @@ struct Simulation {
   Eigen::Matrix3Xd directions;  // 3 x N true unit directions of h (body frame)
   std::vector<double> time_s;   // N sample times
   std::vector<bool> outlier;    // N: sample is part of an outlier burst
+  // N body-to-world orientations (world x north, y west, z up); an accelerometer at rest
+  // reads +g along the body-frame up vector orientations[i].conjugate() * z.
+  std::vector<Eigen::Quaterniond> orientations;
   Calibration truth;
 };
 
@@ -72,8 +79,9 @@ Calibration make_distortion(const Eigen::Vector3d& offset,
                             double field_strength);
 
 // The bundled sample's truth: the ellipsoid from the thesis's numerical example
-// (centre (-14.2737, 0.3695, -74.5737) uT, radii 47.8603, 47.0252, 42.8517 uT) with a small
-// rotation of the soft-iron axes that the thesis's axis-aligned method cannot represent.
+// (centre (-14.2737, 0.3695, -74.5737) uT, radii 47.8603, 47.0252, 42.8517 uT) with a
+// small rotation of the soft-iron axes that the thesis's axis-aligned method cannot
+// represent.
 Calibration thesis_truth();
 
 }  // namespace magcal

@@ -1,0 +1,3 @@
+add_executable(magcal_sim main.cc)
+target_link_libraries(magcal_sim PRIVATE magcal::magcal CLI11::CLI11)
+install(TARGETS magcal_sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -16,6 +16,8 @@ configure_file(version.h.in ${PROJECT_BINARY_DIR}/include/magcal/version.h @ONLY
 
 add_library(magcal
   simulate.cc
+  algebraic_fit.cc
+  fit.cc
   version.cc
 )
 add_library(magcal::magcal ALIAS magcal)

@@ -1,0 +1,269 @@
+// fit(): algebraic start -> refinement -> model choice -> uncertainty -> accept/refuse.
+#include "magcal/fit.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "algebraic_fit.h"
+
+namespace magcal {
+namespace {
+
+// A fit whose median distance from the samples to the ellipsoid exceeds this fraction of
+// the mean semi-axis is not describing an ellipsoid at all: noise of 1 % of the field is
+// a poor sensor, 10 % is a disturbed field or a cloud of static noise.
+constexpr double kMaxMedianRelativeResidual = 0.1;
+
+std::string printf_string(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
+std::string printf_string(const char* fmt, ...) {
+  char buffer[512];
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(buffer, sizeof(buffer), fmt, args);
+  va_end(args);
+  return buffer;
+}
+
+FitSummary failure(FitSummary summary, FitStatus status, std::string message) {
+  summary.status = status;
+  summary.message = std::move(message);
+  return summary;
+}
+
+// Median of |(|M^-1 (m - b)| - 1)|, a scale-free measure of how far samples are from
+// the ellipsoid (in units of its semi-axes).
+double median_relative_residual(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                                const Eigen::Vector3d& centre,
+                                const Eigen::Matrix3d& shape) {
+  const Eigen::Matrix3d shape_inverse = shape.inverse();
+  std::vector<double> residuals(static_cast<std::size_t>(raw.cols()));
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    residuals[static_cast<std::size_t>(i)] =
+        std::abs((shape_inverse * (raw.col(i) - centre)).norm() - 1.0);
+  }
+  auto middle = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
+  std::nth_element(residuals.begin(), middle, residuals.end());
+  return *middle;
+}
+
+}  // namespace
+
+const char* to_string(Model model) {
+  switch (model) {
+    case Model::kSphere:
+      return "sphere";
+    case Model::kDiagonal:
+      return "diagonal";
+    case Model::kSymmetric:
+      return "symmetric";
+    case Model::kAuto:
+      return "auto";
+  }
+  return "unknown";
+}
+
+const char* to_string(Loss loss) {
+  switch (loss) {
+    case Loss::kNone:
+      return "none";
+    case Loss::kHuber:
+      return "huber";
+    case Loss::kCauchy:
+      return "cauchy";
+  }
+  return "unknown";
+}
+
+const char* to_string(FitStatus status) {
+  switch (status) {
+    case FitStatus::kOk:
+      return "ok";
+    case FitStatus::kInvalidOptions:
+      return "invalid options";
+    case FitStatus::kTooFewSamples:
+      return "too few samples";
+    case FitStatus::kDegenerate:
+      return "degenerate data";
+    case FitStatus::kNotEllipsoid:
+      return "not an ellipsoid";
+    case FitStatus::kNoConvergence:
+      return "no convergence";
+    case FitStatus::kIllConditioned:
+      return "ill-conditioned";
+    case FitStatus::kHeadingErrorTooLarge:
+      return "heading error too large";
+  }
+  return "unknown";
+}
+
+bool parse_model(const std::string& text, Model* model) {
+  for (Model candidate :
+       {Model::kSphere, Model::kDiagonal, Model::kSymmetric, Model::kAuto}) {
+    if (text == to_string(candidate)) {
+      *model = candidate;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool parse_loss(const std::string& text, Loss* loss) {
+  for (Loss candidate : {Loss::kNone, Loss::kHuber, Loss::kCauchy}) {
+    if (text == to_string(candidate)) {
+      *loss = candidate;
+      return true;
+    }
+  }
+  return false;
+}
+
+bool FitOptions::Validate(std::string* error) const {
+  auto fail = [error](std::string why) {
+    if (error != nullptr) *error = std::move(why);
+    return false;
+  };
+  switch (model) {
+    case Model::kSphere:
+    case Model::kDiagonal:
+    case Model::kSymmetric:
+    case Model::kAuto:
+      break;
+    default:
+      return fail("model: unknown value");
+  }
+  switch (loss) {
+    case Loss::kNone:
+    case Loss::kHuber:
+    case Loss::kCauchy:
+      break;
+    default:
+      return fail("loss: unknown value");
+  }
+  if (!std::isfinite(loss_scale)) return fail("loss_scale must be finite");
+  if (field_strength.has_value() &&
+      (!std::isfinite(*field_strength) || *field_strength <= 0.0)) {
+    return fail("field_strength must be a positive finite number");
+  }
+  if (!(max_heading_error_deg > 0.0) || !std::isfinite(max_heading_error_deg)) {
+    return fail("max_heading_error_deg must be a positive finite number of degrees");
+  }
+  if (min_samples < 10) {
+    return fail("min_samples must be at least 10 (9 parameters + 1)");
+  }
+  if (max_iterations < 1) return fail("max_iterations must be at least 1");
+  if (!(min_reciprocal_condition > 0.0) || !(min_reciprocal_condition < 1.0)) {
+    return fail("min_reciprocal_condition must be in (0, 1)");
+  }
+  return true;
+}
+
+std::string FitSummary::BriefReport() const {
+  std::ostringstream out;
+  out << "status: " << to_string(status);
+  if (!message.empty()) out << " (" << message << ")";
+  out << "\n";
+  out << "model: " << to_string(model);
+  if (!model_reason.empty()) out << " (" << model_reason << ")";
+  out << "\nsamples used: " << samples_used << "\n";
+  out << printf_string("RMS |m| spread before: %.6g (%.3g %%)\n", rms_before,
+                       rms_before_percent);
+  out << printf_string("RMS |h| - field after:  %.6g (%.3g %%)\n", rms_after,
+                       rms_after_percent);
+  out << printf_string("noise sigma: %.4g, loss scale: %.4g, outliers: %zu\n",
+                       noise_sigma, loss_scale, outlier_indices.size());
+  out << printf_string("predicted heading error: %.3g deg RMS\n",
+                       predicted_heading_error_deg);
+  out << printf_string("coverage: %.0f %% of %d cells", 100.0 * coverage.fraction,
+                       coverage.cells);
+  if (!coverage.hints.empty()) out << " (" << coverage.hints.front() << ")";
+  out << "\n";
+  if (!termination.empty()) {
+    out << "solver: " << iterations << " iterations, " << termination << "\n";
+  }
+  return out.str();
+}
+
+FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& options) {
+  FitSummary summary;
+  summary.model = options.model;
+  std::string message;
+  if (!options.Validate(&message)) {
+    return failure(std::move(summary), FitStatus::kInvalidOptions,
+                   "invalid options: " + message);
+  }
+  summary.samples_used = raw.cols();
+  const FitStatus degenerate =
+      internal::check_degenerate(raw, options.min_samples, &message);
+  if (degenerate != FitStatus::kOk) {
+    return failure(std::move(summary), degenerate, message);
+  }
+
+  // Spread of the raw magnitudes.
+  {
+    double sum = 0.0, sum_squares = 0.0;
+    for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+      const double magnitude = raw.col(i).norm();
+      sum += magnitude;
+      sum_squares += magnitude * magnitude;
+    }
+    const double n = static_cast<double>(raw.cols());
+    const double mean = sum / n;
+    summary.rms_before = std::sqrt(std::max(0.0, sum_squares / n - mean * mean));
+    summary.rms_before_percent = mean > 0.0 ? 100.0 * summary.rms_before / mean : 0.0;
+  }
+
+  Model model = options.model == Model::kAuto ? Model::kSymmetric : options.model;
+  summary.model = model;
+  const internal::AlgebraicFit algebraic = internal::algebraic_fit(raw, model);
+  if (algebraic.status != FitStatus::kOk) {
+    return failure(std::move(summary), algebraic.status, algebraic.message);
+  }
+  Eigen::Vector3d centre = algebraic.centre;
+  Eigen::Matrix3d shape = algebraic.shape;
+  const double median_residual = median_relative_residual(raw, centre, shape);
+  if (median_residual > kMaxMedianRelativeResidual) {
+    return failure(std::move(summary), FitStatus::kDegenerate,
+                   printf_string("the samples do not lie on an ellipsoid (median "
+                                 "distance %.0f %% of its radius): static noise or a "
+                                 "disturbed field; log again away from iron",
+                                 100.0 * median_residual));
+  }
+  summary.termination = "ALGEBRAIC";
+
+  // Calibration W = F M^-1: F given, or det(M)^(1/3) so that det W = 1.
+  const double determinant = shape.determinant();
+  const double field = options.field_strength.has_value() ? *options.field_strength
+                                                          : std::cbrt(determinant);
+  Calibration& calibration = summary.calibration;
+  calibration.offset = centre;
+  calibration.soft_iron = field * shape.inverse();
+  calibration.soft_iron =
+      0.5 * (calibration.soft_iron + calibration.soft_iron.transpose()).eval();
+  calibration.field_strength = field;
+
+  double sum_squares = 0.0;
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    const double r = calibration.apply(raw.col(i)).norm() - field;
+    sum_squares += r * r;
+  }
+  summary.rms_after = std::sqrt(sum_squares / static_cast<double>(raw.cols()));
+  summary.rms_after_percent = 100.0 * summary.rms_after / field;
+
+  std::string invalid;
+  if (!calibration.Validate(&invalid) || !std::isfinite(summary.rms_after)) {
+    return failure(std::move(summary), FitStatus::kNoConvergence,
+                   "the fit produced an invalid calibration: " + invalid);
+  }
+  summary.status = FitStatus::kOk;
+  summary.message = "algebraic fit only (refinement not yet implemented)";
+  return summary;
+}
+
+}  // namespace magcal

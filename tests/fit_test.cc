@@ -1,0 +1,142 @@
+#include "magcal/fit.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <random>
+#include <string>
+
+namespace magcal {
+namespace {
+
+constexpr std::uint32_t kSeed = 7;
+constexpr double kField = 48.0;  // uT
+
+// Full-sphere samples of m = b + M u + noise.
+Eigen::Matrix3Xd sphere_samples(const Eigen::Vector3d& offset,
+                                const Eigen::Matrix3d& shape, double sigma, int n,
+                                std::uint32_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal;
+  Eigen::Matrix3Xd raw(3, n);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d u =
+        Eigen::Vector3d(normal(rng), normal(rng), normal(rng)).normalized();
+    raw.col(i) = offset + shape * u +
+                 sigma * Eigen::Vector3d(normal(rng), normal(rng), normal(rng));
+  }
+  return raw;
+}
+
+Eigen::Matrix3d example_shape() {
+  Eigen::Matrix3d shape;
+  shape << 1.1, 0.05, -0.02, 0.05, 0.95, 0.03, -0.02, 0.03, 0.9;
+  return kField * shape;
+}
+
+TEST(FitOptions, Validate) {
+  FitOptions options;
+  std::string error;
+  EXPECT_TRUE(options.Validate(&error)) << error;
+  options.field_strength = -1.0;
+  EXPECT_FALSE(options.Validate(&error));
+  EXPECT_NE(error.find("field_strength"), std::string::npos);
+  options = FitOptions();
+  options.max_heading_error_deg = 0.0;
+  EXPECT_FALSE(options.Validate(&error));
+  options = FitOptions();
+  options.min_samples = 3;
+  EXPECT_FALSE(options.Validate(&error));
+  options = FitOptions();
+  options.max_iterations = 0;
+  EXPECT_FALSE(options.Validate(&error));
+  options = FitOptions();
+  options.loss_scale = std::nan("");
+  EXPECT_FALSE(options.Validate(&error));
+}
+
+TEST(FitNames, RoundTrip) {
+  for (Model model :
+       {Model::kSphere, Model::kDiagonal, Model::kSymmetric, Model::kAuto}) {
+    Model parsed = Model::kAuto;
+    ASSERT_TRUE(parse_model(to_string(model), &parsed));
+    EXPECT_EQ(parsed, model);
+  }
+  for (Loss loss : {Loss::kNone, Loss::kHuber, Loss::kCauchy}) {
+    Loss parsed = Loss::kNone;
+    ASSERT_TRUE(parse_loss(to_string(loss), &parsed));
+    EXPECT_EQ(parsed, loss);
+  }
+  Model model;
+  Loss loss;
+  EXPECT_FALSE(parse_model("ellipse", &model));
+  EXPECT_FALSE(parse_loss("", &loss));
+}
+
+TEST(Fit, InvalidOptionsIsAStatus) {
+  FitOptions options;
+  options.max_iterations = -5;
+  const FitSummary summary =
+      fit(sphere_samples({0, 0, 0}, example_shape(), 0.1, 100, kSeed), options);
+  EXPECT_EQ(summary.status, FitStatus::kInvalidOptions);
+  EXPECT_NE(summary.message.find("max_iterations"), std::string::npos);
+}
+
+TEST(Fit, TooFewSamples) {
+  const FitSummary summary =
+      fit(sphere_samples({0, 0, 0}, example_shape(), 0.1, 9, kSeed), FitOptions());
+  EXPECT_EQ(summary.status, FitStatus::kTooFewSamples);
+  EXPECT_FALSE(summary.ok());
+}
+
+TEST(Fit, NormalisesToUnitDeterminantWithoutField) {
+  const Eigen::Vector3d offset(-14.0, 0.4, -74.6);
+  const FitSummary summary =
+      fit(sphere_samples(offset, example_shape(), 0.0, 500, kSeed), FitOptions());
+  ASSERT_TRUE(summary.ok()) << summary.message;
+  EXPECT_NEAR(summary.calibration.soft_iron.determinant(), 1.0, 1e-12);
+  EXPECT_NEAR(summary.calibration.field_strength,
+              std::cbrt(example_shape().determinant()), 1e-9 * kField);
+  EXPECT_LT((summary.calibration.offset - offset).norm(), 1e-9 * kField);
+  EXPECT_LT(summary.rms_after, 1e-9 * kField);
+  EXPECT_GT(summary.rms_before, 1.0);
+}
+
+TEST(Fit, FieldGivenScalesW) {
+  const Eigen::Vector3d offset(5.0, 6.0, -7.0);
+  FitOptions options;
+  options.field_strength = 48.5;
+  const FitSummary summary =
+      fit(sphere_samples(offset, example_shape(), 0.0, 500, kSeed), options);
+  ASSERT_TRUE(summary.ok()) << summary.message;
+  EXPECT_DOUBLE_EQ(summary.calibration.field_strength, 48.5);
+  const Eigen::Matrix3d expected = 48.5 * example_shape().inverse();
+  EXPECT_LT((summary.calibration.soft_iron - expected).norm(), 1e-9);
+}
+
+TEST(Fit, NoiseCloudIsRefused) {
+  // Gaussian noise around the origin: scatter is isotropic but nothing lies on an
+  // ellipsoid.
+  std::mt19937_64 rng(kSeed);
+  std::normal_distribution<double> normal;
+  Eigen::Matrix3Xd raw(3, 2000);
+  for (int i = 0; i < raw.cols(); ++i)
+    raw.col(i) << normal(rng), normal(rng), normal(rng);
+  const FitSummary summary = fit(raw, FitOptions());
+  EXPECT_FALSE(summary.ok());
+  EXPECT_TRUE(summary.status == FitStatus::kDegenerate ||
+              summary.status == FitStatus::kNotEllipsoid)
+      << to_string(summary.status) << ": " << summary.message;
+}
+
+TEST(Fit, BriefReportMentionsStatusAndRms) {
+  const FitSummary summary =
+      fit(sphere_samples({1, 2, 3}, example_shape(), 0.2, 500, kSeed), FitOptions());
+  const std::string report = summary.BriefReport();
+  EXPECT_NE(report.find("status: ok"), std::string::npos) << report;
+  EXPECT_NE(report.find("RMS"), std::string::npos) << report;
+}
+
+}  // namespace
+}  // namespace magcal

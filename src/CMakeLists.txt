@@ -18,6 +18,7 @@ add_library(magcal
   simulate.cc
   algebraic_fit.cc
   fit.cc
+  protocol.c
   version.cc
 )
 add_library(magcal::magcal ALIAS magcal)
@@ -35,6 +36,9 @@ target_compile_features(magcal PUBLIC cxx_std_17)
 target_compile_options(magcal PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 set_target_properties(magcal PROPERTIES
+  C_STANDARD 99
+  C_STANDARD_REQUIRED ON
+  C_EXTENSIONS OFF
   VERSION ${PROJECT_VERSION}
   SOVERSION ${PROJECT_VERSION_MAJOR}
   POSITION_INDEPENDENT_CODE ON)

@@ -9,7 +9,13 @@
  *                                        the XOR of every byte between '$' and '*', as
  *                                        two upper-case hex digits (as NMEA 0183)
  *   "# text"                            device message, shown to the user, not data
- * Sample values are decimal numbers in the device's units (uT for our firmware).
+ * Sample values are decimal numbers in the device's units (uT for our firmware): an
+ * optional sign, digits with an optional fraction, an optional exponent ("1.5e2"), at
+ * most MAGCAL_PROTOCOL_MAX_VALUE in magnitude. Plain lines may have spaces or tabs around
+ * each value; a framed line's body must not (the checksum covers it byte for byte).
+ * Whitespace before the leading '$' or '#' and after the checksum is ignored.
+ *
+ * Full grammar and rationale: docs/protocol.md.
  */
 #ifndef MAGCAL_PROTOCOL_H_
 #define MAGCAL_PROTOCOL_H_
@@ -23,37 +29,58 @@ extern "C" {
 
 #define MAGCAL_PROTOCOL_MAX_LINE 120
 
+/* Largest accepted |value|, device units. 1e6 holds any real field in uT, mG, nT or
+ * 16-bit counts, and keeps the formatter's integer hundredths inside int32 (1e8). */
+#define MAGCAL_PROTOCOL_MAX_VALUE 1000000.0f
+
+/* Longest line the format functions write: "$MAG,4294967295," + 3 x "-1000000.00" + 2
+ * commas + "*HH\r\n" = 56 bytes. A buffer of this many bytes plus one for the NUL
+ * always suffices for either format. */
+#define MAGCAL_PROTOCOL_MAX_FORMATTED 56
+
 typedef enum {
-  MAGCAL_LINE_SAMPLE = 0,     /* plain or framed sample; see has_seq */
-  MAGCAL_LINE_MESSAGE,        /* "# ..." device message */
-  MAGCAL_LINE_EMPTY,          /* empty or whitespace only */
-  MAGCAL_LINE_BAD_SYNTAX,     /* not a sample, not a message: garbage */
-  MAGCAL_LINE_BAD_CHECKSUM,   /* framed, but the checksum does not match */
-  MAGCAL_LINE_BAD_VALUE,      /* a value is not finite or out of range */
-  MAGCAL_LINE_TOO_LONG        /* longer than MAGCAL_PROTOCOL_MAX_LINE */
+  MAGCAL_LINE_SAMPLE = 0,   /* plain or framed sample; see has_seq */
+  MAGCAL_LINE_MESSAGE,      /* "# ..." device message */
+  MAGCAL_LINE_EMPTY,        /* empty or whitespace only */
+  MAGCAL_LINE_BAD_SYNTAX,   /* not a sample, not a message: garbage */
+  MAGCAL_LINE_BAD_CHECKSUM, /* framed, but the checksum does not match */
+  MAGCAL_LINE_BAD_VALUE,    /* a value is not finite or out of range */
+  MAGCAL_LINE_TOO_LONG,     /* longer than MAGCAL_PROTOCOL_MAX_LINE */
+  MAGCAL_LINE_PARTIAL       /* a proper prefix of a valid sample line: cut short on
+                               the wire (a plain line cut inside its last value still
+                               parses as a sample: only the framed form detects that) */
 } magcal_line_kind;
 
 typedef struct {
-  float x, y, z;    /* sample, device units (uT) */
-  uint32_t seq;     /* sequence number, when has_seq */
-  int has_seq;      /* 1 for a framed line, 0 for a plain one */
+  float x, y, z; /* sample, device units (uT) */
+  uint32_t seq;  /* sequence number, when has_seq */
+  int has_seq;   /* 1 for a framed line, 0 for a plain one */
 } magcal_sample;
 
 /* Classifies and parses one line without its terminator (a trailing '\r' is ignored).
- * `line` need not be NUL terminated. Fills *sample only for MAGCAL_LINE_SAMPLE. */
-magcal_line_kind magcal_protocol_parse(const char* line, size_t length, magcal_sample* sample);
+ * `line` need not be NUL terminated and may hold any bytes, NUL included. Fills *sample
+ * only for MAGCAL_LINE_SAMPLE (sample may be NULL to classify only). Order of checks:
+ * too long; empty; message; then for a framed line the checksum before the body, so a
+ * corrupted frame reads as a bad checksum and a frame cut before "*HH" as partial. */
+magcal_line_kind magcal_protocol_parse(const char* line, size_t length,
+                                       magcal_sample* sample);
 
 /* XOR of `length` bytes. */
 uint8_t magcal_protocol_checksum(const char* bytes, size_t length);
 
 /* Format a line with "\r\n" into buffer (capacity bytes, NUL terminated), with two
- * decimals (0.01 uT). No printf, no floats beyond multiply and round: fit for firmware.
- * Return the length written without the NUL, or 0 if it does not fit. */
-size_t magcal_protocol_format_plain(char* buffer, size_t capacity, float x, float y, float z);
+ * decimals (0.01 uT), rounded half away from zero; "-0.00" is written "0.00". No printf,
+ * no floats beyond multiply and round: fit for firmware. Parsing the text gives back the
+ * float exactly for |value| < 65536 (beyond, float lacks bits for every hundredth).
+ * Return the length written without the NUL, or 0 if it does not fit or a value is not
+ * finite or exceeds MAGCAL_PROTOCOL_MAX_VALUE (then buffer is left unchanged). */
+size_t magcal_protocol_format_plain(char* buffer, size_t capacity, float x, float y,
+                                    float z);
 size_t magcal_protocol_format_framed(char* buffer, size_t capacity, uint32_t seq, float x,
                                      float y, float z);
 
-/* A short name for a line kind, e.g. "bad checksum". */
+/* A short name for a line kind, e.g. "bad checksum"; BAD_SYNTAX is "garbage".
+ * Never NULL ("unknown" for a value outside the enum). */
 const char* magcal_line_kind_name(magcal_line_kind kind);
 
 #ifdef __cplusplus

@@ -19,6 +19,9 @@ add_library(magcal
   algebraic_fit.cc
   fit.cc
   protocol.c
+  json.cc
+  read.cc
+  samples.cc
   version.cc
 )
 add_library(magcal::magcal ALIAS magcal)

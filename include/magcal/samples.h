@@ -2,12 +2,11 @@
 #ifndef MAGCAL_SAMPLES_H_
 #define MAGCAL_SAMPLES_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace magcal {
 
@@ -17,21 +16,26 @@ struct Samples {
   // 1-based line number in the input of each column of raw; same length as raw.cols().
   std::vector<std::int64_t> line_numbers;
   // Names of the three columns used, e.g. {"mag_x_uT", "mag_y_uT", "mag_z_uT"}, or
-  // {"column 1", "column 2", "column 3"} when the file has no header.
+  // {"column 1", "column 2", "column 3"} (1-based) when the file has no header.
   std::array<std::string, 3> column_names;
-  // Units parsed from the column names ("uT", "gauss", "mG", "nT", "counts"...), or empty.
+  // Units parsed from the column names ("uT", "gauss", "mG", "nT", "counts"...), or
+  // empty.
   std::string units;
-  // Optional host time per sample in seconds (a "t", "time", "t_s" column), else empty.
+  // Optional host time per sample in seconds, from a header column named "t", "time",
+  // "timestamp", "t_s", "time_ms", "t_us"... (scaled to seconds). Empty when there is
+  // no such column or when any kept sample lacks a numeric time.
   std::vector<double> time_s;
 
   std::int64_t size() const { return raw.cols(); }
 };
 
 struct ReadOptions {
-  // Magnetometer columns: three header names ("mx,my,mz") or three 1-based indices
-  // ("7,8,9"). Empty: detect from the header (mag_x, mx, MagX, mag_x_uT... case
-  // insensitive), else use the last three numeric columns of a 3-column file, else the
-  // first three numeric columns... (see read.cc for the exact rule).
+  // Magnetometer columns: three header names ("mx,my,mz", matched case-insensitively)
+  // or three 1-based indices ("7,8,9"). Empty: detect them from a header row by name
+  // (mag_x, mx, m_x, MagX, mag_x_uT, imu_mag_x, "mag x (uT)"... case insensitive); with
+  // no such header, a 3-column file uses its three columns and a 4-column file its last
+  // three (a leading timestamp); wider files without a header are refused
+  // (kBadColumns): guessing there would fit the wrong sensor.
   std::vector<std::string> columns;
   // Any malformed line is an error (status kMalformed) instead of being skipped.
   bool strict = false;
@@ -40,11 +44,20 @@ struct ReadOptions {
   std::size_t max_line_bytes = std::size_t{1} << 20;
   // Most fields in a line. 4096: wide IMU logs have tens of columns.
   std::size_t max_columns = 4096;
+  // Largest accepted |value| in a magnetometer column, input units. 1e9: a 32-bit
+  // ADC reads at most 2^31 counts but real magnetometers are 16 to 20 bit (< 1.1e6
+  // counts), and 1e9 nT is 1 T, far beyond any magnetometer's range. A larger number
+  // (1e308, say) is corruption, and it would wreck the fit's conditioning.
+  double max_abs_value = 1e9;
   // Keep at most this many samples, chosen to preserve coverage of the sphere rather
   // than the first N. 0 keeps all.
   std::int64_t max_samples = 0;
   // How many malformed lines are reported individually in ReadReport::errors.
   int max_reported_errors = 5;
+
+  // False, with the reason, when columns is neither empty nor three names or three
+  // 1-based indices, or a limit is zero.
+  bool Validate(std::string* error) const;
 };
 
 struct LineError {
@@ -54,28 +67,38 @@ struct LineError {
 
 struct ReadReport {
   enum class Status {
-    kOk,           // at least one sample read
-    kIoError,      // file missing or unreadable
-    kNoSamples,    // readable, but no usable sample
-    kMalformed,    // strict mode and a malformed line was seen
-    kBadColumns,   // --columns names or indices not found / invalid
-    kLimit,        // a reader limit was exceeded in a way that stops reading
+    kOk,              // at least one sample read
+    kIoError,         // file missing or unreadable
+    kNoSamples,       // readable, but no usable sample (empty, header only, garbage)
+    kMalformed,       // strict mode and a malformed line was seen
+    kBadColumns,      // columns not found, or no header and too many columns to guess
+    kLimit,           // strict mode and a line broke max_line_bytes or max_columns
+    kInvalidOptions,  // ReadOptions::Validate failed
   };
   Status status = Status::kOk;
   // One sentence a user can act on; empty when kOk and nothing was skipped.
   std::string message;
-  std::int64_t lines_total = 0;    // lines seen, including header, comments, blanks
-  std::int64_t samples_read = 0;   // samples parsed (before max_samples subsampling)
-  std::int64_t samples_kept = 0;   // samples in Samples::raw
-  std::int64_t lines_skipped = 0;  // malformed data lines skipped
-  std::vector<LineError> errors;   // the first few malformed lines
-  std::string header_line;         // the header row found, if any
-  bool subsampled = false;         // max_samples reduced the set
+  std::int64_t lines_total = 0;         // lines seen, including header, comments, blanks
+  std::int64_t samples_read = 0;        // samples parsed (before max_samples subsampling)
+  std::int64_t samples_kept = 0;        // samples in Samples::raw
+  std::int64_t lines_skipped = 0;       // malformed data lines skipped
+  std::vector<LineError> errors;        // the first few malformed lines
+  std::string header_line;              // the header row found, if any
+  std::int64_t header_line_number = 0;  // its 1-based line number, 0 when none
+  // How the input was read, e.g. "comma separated; header on line 3; columns
+  // mx,my,mz (1,2,3)". Filled when a layout was found.
+  std::string layout;
+  bool subsampled = false;  // max_samples reduced the set
+  int subsample_cells = 0;  // direction cells the subsample was spread over
 
   bool ok() const { return status == Status::kOk; }
-  // E.g. "14326 samples from 14327 lines; skipped 2 malformed (line 5: non-finite value)".
+  // E.g. "14326 samples from 14327 lines; skipped 2 malformed (line 5: non-finite
+  // value)".
   std::string BriefReport() const;
 };
+
+// "ok", "io error", "no samples", "malformed", "bad columns", "limit", "invalid options".
+const char* to_string(ReadReport::Status status);
 
 }  // namespace magcal
 

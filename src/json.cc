@@ -1,0 +1,316 @@
+// Calibration JSON, written and read with nlohmann-json (kept out of the public headers).
+// The format is documented in README.md, "JSON format".
+#include "magcal/json.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "magcal/version.h"
+
+namespace magcal {
+namespace internal {
+namespace {
+
+using Json = nlohmann::json;
+
+// A calibration is a few hundred bytes, a full report with covariance a few KiB. 1 MiB
+// refuses a wrong file (a log passed as --apply) before it is parsed.
+constexpr std::size_t kMaxCalibrationBytes = std::size_t{1} << 20;
+// The format nests three deep (object, soft_iron, row), the report four. Deeper input is
+// not ours; refusing it bounds the parser's work on hostile files.
+constexpr int kMaxDepth = 16;
+
+// The names fit.cc gives these enums, kept here so that the JSON writer does not
+// depend on the fitting code (the format, not the C++ spelling, is the contract).
+const char* model_name(Model model) {
+  switch (model) {
+    case Model::kSphere:
+      return "sphere";
+    case Model::kDiagonal:
+      return "diagonal";
+    case Model::kSymmetric:
+      return "symmetric";
+    case Model::kAuto:
+      return "auto";
+  }
+  return "unknown";
+}
+
+const char* status_name(FitStatus status) {
+  switch (status) {
+    case FitStatus::kOk:
+      return "ok";
+    case FitStatus::kInvalidOptions:
+      return "invalid_options";
+    case FitStatus::kTooFewSamples:
+      return "too_few_samples";
+    case FitStatus::kDegenerate:
+      return "degenerate";
+    case FitStatus::kNotEllipsoid:
+      return "not_ellipsoid";
+    case FitStatus::kNoConvergence:
+      return "no_convergence";
+    case FitStatus::kIllConditioned:
+      return "ill_conditioned";
+    case FitStatus::kHeadingErrorTooLarge:
+      return "heading_error_too_large";
+  }
+  return "unknown";
+}
+
+// Non-finite numbers have no JSON spelling: they are written as null.
+Json number(double value) { return std::isfinite(value) ? Json(value) : Json(nullptr); }
+
+Json vector3(const Eigen::Vector3d& v) {
+  return Json::array({number(v.x()), number(v.y()), number(v.z())});
+}
+
+Json matrix(const Eigen::MatrixXd& m) {
+  Json rows = Json::array();
+  for (Eigen::Index r = 0; r < m.rows(); ++r) {
+    Json row = Json::array();
+    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(number(m(r, c)));
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+// Deepest nesting of [ and { outside strings; stops counting past kMaxDepth.
+int nesting_depth(const std::string& text) {
+  int depth = 0, deepest = 0;
+  bool in_string = false, escaped = false;
+  for (char c : text) {
+    if (in_string) {
+      if (escaped) {
+        escaped = false;
+      } else if (c == '\\') {
+        escaped = true;
+      } else if (c == '"') {
+        in_string = false;
+      }
+      continue;
+    }
+    if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      deepest = std::max(deepest, ++depth);
+      if (deepest > kMaxDepth) return deepest;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return deepest;
+}
+
+bool fail(std::string* error, const std::string& why) {
+  if (error != nullptr) *error = why;
+  return false;
+}
+
+bool read_finite(const Json& value, const std::string& name, double* out,
+                 std::string* error) {
+  if (!value.is_number()) {
+    return fail(error, "field '" + name + "' must be a number, got " +
+                           std::string(value.type_name()));
+  }
+  *out = value.get<double>();
+  if (!std::isfinite(*out)) return fail(error, "field '" + name + "' is not finite");
+  return true;
+}
+
+bool read_string(const Json& object, const char* name, std::string* out,
+                 std::string* error) {
+  const auto it = object.find(name);
+  if (it == object.end() || it->is_null()) return true;  // optional
+  if (!it->is_string()) {
+    return fail(error, std::string("field '") + name + "' must be a string, got " +
+                           it->type_name());
+  }
+  *out = it->get<std::string>();
+  return true;
+}
+
+}  // namespace
+}  // namespace internal
+
+std::string to_json(const Calibration& calibration, const FitSummary* summary,
+                    const ReadReport* read_report) {
+  using internal::Json;
+  using internal::number;
+  Json j;
+  j["format"] = kCalibrationFormat;
+  j["offset"] = internal::vector3(calibration.offset);
+  j["soft_iron"] = internal::matrix(calibration.soft_iron);
+  j["field_strength"] = number(calibration.field_strength);
+  j["raw_units"] = calibration.raw_units;
+  j["field_units"] = calibration.field_units;
+  j["generator"] = std::string("magcal ") + version();
+  if (summary != nullptr) {
+    Json f;
+    f["status"] = internal::status_name(summary->status);
+    f["message"] = summary->message;
+    f["model"] = internal::model_name(summary->model);
+    f["model_reason"] = summary->model_reason;
+    f["samples_used"] = summary->samples_used;
+    f["rms_before"] = number(summary->rms_before);
+    f["rms_before_percent"] = number(summary->rms_before_percent);
+    f["rms_after"] = number(summary->rms_after);
+    f["rms_after_percent"] = number(summary->rms_after_percent);
+    f["noise_sigma"] = number(summary->noise_sigma);
+    f["loss_scale"] = number(summary->loss_scale);
+    f["outliers"] = summary->outlier_indices.size();
+    f["iterations"] = summary->iterations;
+    f["termination"] = summary->termination;
+    f["predicted_heading_error_deg"] = number(summary->predicted_heading_error_deg);
+    Json coverage;
+    coverage["fraction"] = number(summary->coverage.fraction);
+    coverage["cells"] = summary->coverage.cells;
+    coverage["cells_covered"] = summary->coverage.cells_covered;
+    coverage["hints"] = summary->coverage.hints;
+    f["coverage"] = coverage;
+    f["covariance_parameters"] = {"b_x",  "b_y",  "b_z",  "W_xx", "W_xy",
+                                  "W_xz", "W_yy", "W_yz", "W_zz"};
+    f["covariance"] = internal::matrix(summary->covariance);
+    j["fit"] = f;
+  }
+  if (read_report != nullptr) {
+    Json r;
+    r["lines_total"] = read_report->lines_total;
+    r["samples_read"] = read_report->samples_read;
+    r["samples_kept"] = read_report->samples_kept;
+    r["lines_skipped"] = read_report->lines_skipped;
+    r["subsampled"] = read_report->subsampled;
+    r["layout"] = read_report->layout;
+    r["message"] = read_report->message;
+    Json errors = Json::array();
+    for (const LineError& e : read_report->errors) {
+      errors.push_back({{"line", e.line}, {"reason", e.reason}});
+    }
+    r["errors"] = errors;
+    j["input"] = r;
+  }
+  // Invalid UTF-8 (a header of binary garbage) is replaced, never thrown about.
+  return j.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
+}
+
+bool calibration_from_json(const std::string& text, Calibration* calibration,
+                           std::string* error) {
+  using internal::fail;
+  using internal::Json;
+  if (text.size() > internal::kMaxCalibrationBytes) {
+    return fail(error, "too large for a calibration (" + std::to_string(text.size()) +
+                           " bytes, at most " +
+                           std::to_string(internal::kMaxCalibrationBytes) + ")");
+  }
+  if (internal::nesting_depth(text) > internal::kMaxDepth) {
+    return fail(error, "not a calibration: JSON nested more than " +
+                           std::to_string(internal::kMaxDepth) + " deep");
+  }
+  Json j;
+  try {
+    j = Json::parse(text);
+  } catch (const Json::exception& e) {
+    // parse_error, or out_of_range for a number beyond double ("1e999").
+    std::string what = e.what();
+    const std::size_t at = what.find("] ");
+    if (at != std::string::npos) what = what.substr(at + 2);
+    return fail(error, "not valid JSON: " + what);
+  }
+  if (!j.is_object()) {
+    return fail(error, std::string("top level must be an object, got ") + j.type_name());
+  }
+
+  const auto format = j.find("format");
+  if (format == j.end()) return fail(error, "missing field 'format'");
+  if (!format->is_string()) return fail(error, "field 'format' must be a string");
+  const std::string version = format->get<std::string>();
+  if (version != kCalibrationFormat) {
+    return fail(error, "field 'format' is '" + version + "', expected '" +
+                           kCalibrationFormat + "'" +
+                           (version.rfind("magcal-calibration/", 0) == 0
+                                ? " (written by a newer magcal?)"
+                                : ""));
+  }
+
+  Calibration c;
+  const auto offset = j.find("offset");
+  if (offset == j.end()) return fail(error, "missing field 'offset'");
+  if (!offset->is_array() || offset->size() != 3) {
+    return fail(error, "field 'offset' must be an array of 3 numbers");
+  }
+  for (int i = 0; i < 3; ++i) {
+    if (!internal::read_finite((*offset)[i], "offset[" + std::to_string(i) + "]",
+                               &c.offset[i], error)) {
+      return false;
+    }
+  }
+
+  const auto soft_iron = j.find("soft_iron");
+  if (soft_iron == j.end()) return fail(error, "missing field 'soft_iron'");
+  if (!soft_iron->is_array() || soft_iron->size() != 3) {
+    return fail(error, "field 'soft_iron' must be a 3x3 array of arrays (3 rows)");
+  }
+  for (int r = 0; r < 3; ++r) {
+    const Json& row = (*soft_iron)[r];
+    if (!row.is_array() || row.size() != 3) {
+      return fail(error, "field 'soft_iron[" + std::to_string(r) +
+                             "]' must be an array of 3 numbers");
+    }
+    for (int col = 0; col < 3; ++col) {
+      if (!internal::read_finite(
+              row[col],
+              "soft_iron[" + std::to_string(r) + "][" + std::to_string(col) + "]",
+              &c.soft_iron(r, col), error)) {
+        return false;
+      }
+    }
+  }
+
+  const auto field = j.find("field_strength");
+  if (field == j.end()) return fail(error, "missing field 'field_strength'");
+  if (!internal::read_finite(*field, "field_strength", &c.field_strength, error)) {
+    return false;
+  }
+  if (!(c.field_strength > 0.0)) {
+    return fail(error, "field 'field_strength' must be positive");
+  }
+  if (!internal::read_string(j, "raw_units", &c.raw_units, error) ||
+      !internal::read_string(j, "field_units", &c.field_units, error)) {
+    return false;
+  }
+
+  std::string why;
+  if (!c.Validate(&why)) return fail(error, "invalid calibration: " + why);
+  *calibration = c;
+  return true;
+}
+
+bool load_calibration(const std::string& path, Calibration* calibration,
+                      std::string* error) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) {
+    return internal::fail(error, "cannot read '" + path + "': it is a directory");
+  }
+  std::ifstream file(path, std::ios::binary);
+  if (!file) {
+    return internal::fail(error, "cannot open '" + path + "': " + std::strerror(errno));
+  }
+  // Read at most one byte past the limit, so a huge file is refused without slurping.
+  std::string text(internal::kMaxCalibrationBytes + 1, '\0');
+  file.read(text.data(), static_cast<std::streamsize>(text.size()));
+  if (file.bad()) return internal::fail(error, "cannot read '" + path + "'");
+  text.resize(static_cast<std::size_t>(file.gcount()));
+  std::string why;
+  if (!calibration_from_json(text, calibration, &why)) {
+    return internal::fail(error, path + ": " + why);
+  }
+  return true;
+}
+
+}  // namespace magcal

@@ -1,0 +1,207 @@
+#include "magcal/json.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+
+namespace magcal {
+namespace {
+
+using ::testing::HasSubstr;
+
+Calibration Example() {
+  Calibration c;
+  c.offset = Eigen::Vector3d(-14.2737, 0.3695, -74.5737);
+  c.soft_iron << 1.01, 0.02, -0.03, 0.02, 0.99, 0.01, -0.03, 0.01, 1.1;
+  c.field_strength = 48.5;
+  c.raw_units = "uT";
+  c.field_units = "uT";
+  return c;
+}
+
+void ExpectSame(const Calibration& a, const Calibration& b) {
+  // The writer prints 17 significant digits, so the round trip is exact.
+  EXPECT_EQ(a.offset, b.offset);
+  EXPECT_EQ(a.soft_iron, b.soft_iron);
+  EXPECT_EQ(a.field_strength, b.field_strength);
+  EXPECT_EQ(a.raw_units, b.raw_units);
+  EXPECT_EQ(a.field_units, b.field_units);
+}
+
+TEST(JsonTest, RoundTripIsExact) {
+  const Calibration c = Example();
+  Calibration back;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(to_json(c), &back, &error)) << error;
+  ExpectSame(c, back);
+}
+
+TEST(JsonTest, RoundTripOverRandomCalibrations) {
+  // 200 random SPD matrices W = R diag(e) R^T, eigenvalues 0.6-1.4, random offsets.
+  constexpr int kTrials = 200;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> eig(0.6, 1.4), off(-500, 500);
+  for (int t = 0; t < kTrials; ++t) {
+    Calibration c;
+    const Eigen::Quaterniond q = Eigen::Quaterniond::UnitRandom();
+    const Eigen::Matrix3d r = q.toRotationMatrix();
+    const Eigen::Matrix3d w =
+        r * Eigen::Vector3d(eig(rng), eig(rng), eig(rng)).asDiagonal() * r.transpose();
+    c.soft_iron = 0.5 * (w + w.transpose());
+    c.offset = Eigen::Vector3d(off(rng), off(rng), off(rng));
+    c.field_strength = eig(rng) * 50;
+    Calibration back;
+    std::string error;
+    ASSERT_TRUE(calibration_from_json(to_json(c), &back, &error)) << error;
+    ExpectSame(c, back);
+  }
+}
+
+TEST(JsonTest, SummaryAndReportFieldsAreWritten) {
+  FitSummary summary;
+  summary.status = FitStatus::kOk;
+  summary.model = Model::kSymmetric;
+  summary.rms_before = 3.5;
+  summary.rms_after = std::nan("");  // written as null, never as NaN
+  summary.coverage.fraction = 0.8;
+  ReadReport report;
+  report.samples_kept = 10;
+  report.errors.push_back({5, "non-finite value in field 1 ('nan')"});
+  const std::string text = to_json(Example(), &summary, &report);
+  EXPECT_THAT(text, HasSubstr("\"format\": \"magcal-calibration/1\""));
+  EXPECT_THAT(text, HasSubstr("\"model\": \"symmetric\""));
+  EXPECT_THAT(text, HasSubstr("\"rms_after\": null"));
+  EXPECT_THAT(text, HasSubstr("\"fraction\": 0.8"));
+  EXPECT_THAT(text, HasSubstr("\"line\": 5"));
+  EXPECT_THAT(text, ::testing::Not(HasSubstr("NaN")));
+  // The extra sections do not stop it from loading.
+  Calibration back;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(text, &back, &error)) << error;
+  ExpectSame(Example(), back);
+}
+
+TEST(JsonTest, InvalidUtf8IsReplacedNotThrown) {
+  ReadReport report;
+  report.layout = "columns \xff\xfe";
+  EXPECT_NO_THROW(to_json(Example(), nullptr, &report));
+}
+
+struct BadCase {
+  std::string name;
+  std::string text;
+  std::string error;  // substring expected in the error
+};
+
+const char* kGood = R"({"format": "magcal-calibration/1", "offset": [1, 2, 3],
+  "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "field_strength": 50})";
+
+std::string With(const std::string& from, const std::string& to) {
+  std::string text = kGood;
+  const std::size_t at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return text.replace(at, from.size(), to);
+}
+
+TEST(JsonTest, GoodExampleLoads) {
+  Calibration c;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(kGood, &c, &error)) << error;
+  EXPECT_EQ(c.offset, Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(c.field_strength, 50);
+  EXPECT_EQ(c.raw_units, "");
+}
+
+TEST(JsonTest, BadCalibrationsNameTheField) {
+  const std::vector<BadCase> cases = {
+      {"empty", "", "not valid JSON"},
+      {"truncated", std::string(kGood).substr(0, 40), "not valid JSON"},
+      {"array", "[1, 2]", "top level must be an object"},
+      {"no format", With(R"("format": "magcal-calibration/1",)", ""),
+       "missing field 'format'"},
+      {"format number", With(R"("magcal-calibration/1")", "1"),
+       "'format' must be a string"},
+      {"format v2", With("/1", "/2"), "'format' is 'magcal-calibration/2'"},
+      {"format other", With("magcal-calibration/1", "foo"),
+       "expected 'magcal-calibration/1'"},
+      {"no offset", With(R"("offset": [1, 2, 3],)", ""), "missing field 'offset'"},
+      {"offset short", With("[1, 2, 3]", "[1, 2]"), "'offset' must be an array of 3"},
+      {"offset string", With("[1, 2, 3]", R"([1, "2", 3])"),
+       "'offset[1]' must be a number"},
+      {"offset null", With("[1, 2, 3]", "[1, 2, null]"), "'offset[2]' must be a number"},
+      {"offset huge", With("[1, 2, 3]", "[1e999, 2, 3]"),
+       "number overflow parsing '1e999'"},
+      {"no soft_iron", With(R"("soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],)", ""),
+       "missing field 'soft_iron'"},
+      {"soft_iron flat", With("[[1, 0, 0], [0, 1, 0], [0, 0, 1]]", "[1, 0, 0]"),
+       "'soft_iron[0]' must be an array of 3"},
+      {"soft_iron 2 rows",
+       With("[[1, 0, 0], [0, 1, 0], [0, 0, 1]]", "[[1, 0, 0], [0, 1, 0]]"),
+       "'soft_iron' must be a 3x3"},
+      {"soft_iron bool", With("[0, 0, 1]]", "[0, 0, true]]"),
+       "'soft_iron[2][2]' must be a number"},
+      {"asymmetric", With("[[1, 0, 0]", "[[1, 0.5, 0]"), "soft_iron is not symmetric"},
+      {"not positive definite", With("[0, 0, 1]]", "[0, 0, -1]]"),
+       "soft_iron is not positive definite"},
+      {"singular", With("[0, 0, 1]]", "[0, 0, 0]]"),
+       "soft_iron is not positive definite"},
+      {"zero",
+       With("[[1, 0, 0], [0, 1, 0], [0, 0, 1]]", "[[0, 0, 0], [0, 0, 0], [0, 0, 0]]"),
+       "soft_iron is zero"},
+      {"no field", With(R"(, "field_strength": 50)", ""),
+       "missing field 'field_strength'"},
+      {"field zero", With(R"("field_strength": 50)", R"("field_strength": 0)"),
+       "'field_strength' must be positive"},
+      {"field negative", With(R"("field_strength": 50)", R"("field_strength": -3)"),
+       "'field_strength' must be positive"},
+      {"field string", With(R"("field_strength": 50)", R"("field_strength": "50")"),
+       "'field_strength' must be a number"},
+      {"units number",
+       With(R"("field_strength": 50)", R"("field_strength": 50, "raw_units": 3)"),
+       "'raw_units' must be a string"},
+      {"deep", std::string(100000, '[') + std::string(100000, ']'), "nested more than"},
+      {"too large", std::string(2u << 20, ' ') + kGood, "too large"},
+  };
+  for (const BadCase& c : cases) {
+    Calibration out = Example();
+    std::string error;
+    EXPECT_FALSE(calibration_from_json(c.text, &out, &error)) << c.name;
+    EXPECT_THAT(error, HasSubstr(c.error)) << c.name;
+    ExpectSame(out, Example());  // untouched on failure
+  }
+}
+
+TEST(JsonTest, LoadCalibrationFromFile) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / "magcal_json_test_cal.json").string();
+  {
+    std::ofstream out(path);
+    out << to_json(Example());
+  }
+  Calibration c;
+  std::string error;
+  ASSERT_TRUE(load_calibration(path, &c, &error)) << error;
+  ExpectSame(c, Example());
+  {
+    std::ofstream out(path);
+    out << With("[0, 0, 1]]", "[0, 0, -1]]");
+  }
+  EXPECT_FALSE(load_calibration(path, &c, &error));
+  EXPECT_THAT(error,
+              HasSubstr(path + ": invalid calibration: soft_iron is not positive"));
+  std::remove(path.c_str());
+  EXPECT_FALSE(load_calibration(path, &c, &error));
+  EXPECT_THAT(error, HasSubstr("cannot open"));
+  EXPECT_FALSE(
+      load_calibration(std::filesystem::temp_directory_path().string(), &c, &error));
+  EXPECT_THAT(error, HasSubstr("directory"));
+}
+
+}  // namespace
+}  // namespace magcal

@@ -22,6 +22,7 @@ add_library(magcal
   json.cc
   read.cc
   samples.cc
+  refine.cc
   version.cc
 )
 add_library(magcal::magcal ALIAS magcal)

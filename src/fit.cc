@@ -12,9 +12,12 @@
 #include <vector>
 
 #include "algebraic_fit.h"
+#include "refine.h"
 
 namespace magcal {
 namespace {
+
+using internal::Ellipsoid;
 
 // A fit whose median distance from the samples to the ellipsoid exceeds this fraction of
 // the mean semi-axis is not describing an ellipsoid at all: noise of 1 % of the field is
@@ -51,6 +54,99 @@ double median_relative_residual(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   auto middle = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
   std::nth_element(residuals.begin(), middle, residuals.end());
   return *middle;
+}
+
+// 1.4826 MAD estimates a Gaussian sigma robustly (consistency factor 1 / Phi^-1(3/4)).
+constexpr double kMadToSigma = 1.4826;
+// Huber's default scale in noise sigmas: 2 sigma loses about 5 % efficiency (FitOptions).
+constexpr double kLossScaleSigmas = 2.0;
+// A sample is reported as an outlier beyond this many sigmas: P(|z| > 4) = 6e-5, about
+// one false alarm in 14,326 clean samples, while the loss weights it at most 2 / 4 = 0.5.
+constexpr double kOutlierSigmas = 4.0;
+
+double median_abs(const Eigen::VectorXd& values) {
+  std::vector<double> magnitudes(values.data(), values.data() + values.size());
+  for (double& v : magnitudes) v = std::abs(v);
+  auto middle = magnitudes.begin() + static_cast<std::ptrdiff_t>(magnitudes.size() / 2);
+  std::nth_element(magnitudes.begin(), middle, magnitudes.end());
+  return *middle;
+}
+
+// One model refined: the ellipsoid, the closest-point directions and distances, and
+// the figures the summary and the model choice need.
+struct ModelFit {
+  Model model = Model::kSymmetric;
+  bool ok = false;
+  FitStatus status = FitStatus::kNoConvergence;
+  std::string message;
+  Ellipsoid ellipsoid;
+  internal::RefineResult refined;
+  Eigen::VectorXd distances;    // signed distance of each sample, raw units
+  Eigen::Matrix3Xd directions;  // u* of each sample
+  double noise_sigma = 0.0;     // from the inliers' residuals
+  std::vector<std::int64_t> outliers;
+  double bic = 0.0;
+};
+
+ModelFit fit_model(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
+                   const Ellipsoid& start, const FitOptions& options, Loss loss,
+                   double loss_scale) {
+  ModelFit result;
+  result.model = model;
+  result.ellipsoid = start;
+  if (options.refine) {
+    internal::RefineOptions refine_options;
+    refine_options.model = model;
+    refine_options.loss = loss;
+    refine_options.loss_scale = loss_scale;
+    refine_options.max_iterations = options.max_iterations;
+    refine_options.verbose = options.verbose;
+    result.refined = internal::refine(raw, start, refine_options);
+    if (!result.refined.success) {
+      result.status = FitStatus::kNoConvergence;
+      result.message = result.refined.message;
+      return result;
+    }
+    result.ellipsoid = result.refined.ellipsoid;
+  }
+  if (!internal::project_all(raw, result.ellipsoid, &result.distances,
+                             &result.directions)) {
+    result.status = FitStatus::kNotEllipsoid;
+    result.message = "the fitted shape is not a valid ellipsoid";
+    return result;
+  }
+  // Noise: a robust first guess, then the RMS of the samples within kOutlierSigmas of it,
+  // corrected for the fitted parameters.
+  const double n = static_cast<double>(raw.cols());
+  const double robust_sigma = kMadToSigma * median_abs(result.distances);
+  const double threshold = kOutlierSigmas * robust_sigma;
+  double sum_squares = 0.0, all_squares = 0.0;
+  std::int64_t inliers = 0;
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    const double d = result.distances(i);
+    all_squares += d * d;
+    if (std::abs(d) <= threshold) {
+      sum_squares += d * d;
+      ++inliers;
+    } else if (loss != Loss::kNone) {
+      result.outliers.push_back(static_cast<std::int64_t>(i));
+    }
+  }
+  const int parameters = internal::parameter_count(model);
+  result.noise_sigma = std::sqrt(
+      sum_squares / std::max<double>(1.0, static_cast<double>(inliers - parameters)));
+  // BIC of the robust objective: N ln(2 cost / N) + k ln N. Without refinement the
+  // objective is the plain sum of squares.
+  const double cost = options.refine ? result.refined.final_cost : 0.5 * all_squares;
+  result.bic = n * std::log(std::max(2.0 * cost / n, 1e-300)) + parameters * std::log(n);
+  if (!std::isfinite(result.noise_sigma) || !std::isfinite(result.bic)) {
+    result.status = FitStatus::kNoConvergence;
+    result.message = "the fit produced non-finite residuals";
+    return result;
+  }
+  result.ok = true;
+  result.status = FitStatus::kOk;
+  return result;
 }
 
 }  // namespace
@@ -219,15 +315,16 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
     summary.rms_before_percent = mean > 0.0 ? 100.0 * summary.rms_before / mean : 0.0;
   }
 
-  Model model = options.model == Model::kAuto ? Model::kSymmetric : options.model;
-  summary.model = model;
-  const internal::AlgebraicFit algebraic = internal::algebraic_fit(raw, model);
+  // Algebraic start: the symmetric quadric also serves the simpler models (they are
+  // projected onto it), unless the user asked for one of them explicitly.
+  const Model start_model =
+      options.model == Model::kAuto ? Model::kSymmetric : options.model;
+  const internal::AlgebraicFit algebraic = internal::algebraic_fit(raw, start_model);
   if (algebraic.status != FitStatus::kOk) {
     return failure(std::move(summary), algebraic.status, algebraic.message);
   }
-  Eigen::Vector3d centre = algebraic.centre;
-  Eigen::Matrix3d shape = algebraic.shape;
-  const double median_residual = median_relative_residual(raw, centre, shape);
+  const Ellipsoid start{algebraic.centre, algebraic.shape};
+  const double median_residual = median_relative_residual(raw, start.centre, start.shape);
   if (median_residual > kMaxMedianRelativeResidual) {
     return failure(std::move(summary), FitStatus::kDegenerate,
                    printf_string("the samples do not lie on an ellipsoid (median "
@@ -235,14 +332,73 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
                                  "disturbed field; log again away from iron",
                                  100.0 * median_residual));
   }
-  summary.termination = "ALGEBRAIC";
+
+  // Loss scale: given, or kLossScaleSigmas x the noise of a first, non-robust pass.
+  double loss_scale = options.loss_scale;
+  ModelFit first_pass;
+  if (options.loss != Loss::kNone && !(loss_scale > 0.0)) {
+    first_pass = fit_model(raw, start_model, start, options, Loss::kNone, 1.0);
+    if (!first_pass.ok) {
+      return failure(std::move(summary), first_pass.status, first_pass.message);
+    }
+    loss_scale = kLossScaleSigmas * kMadToSigma * median_abs(first_pass.distances);
+    if (!(loss_scale > 0.0)) {
+      // Noise-free data: any positive scale keeps the loss quadratic on every sample.
+      loss_scale = 1e-9 * std::cbrt(start.shape.determinant());
+    }
+  }
+  summary.loss_scale = options.loss == Loss::kNone ? 0.0 : loss_scale;
+  const Ellipsoid refined_start = first_pass.ok ? first_pass.ellipsoid : start;
+
+  std::vector<Model> candidates;
+  if (options.model == Model::kAuto) {
+    candidates = {Model::kSphere, Model::kDiagonal, Model::kSymmetric};
+  } else {
+    candidates = {options.model};
+  }
+  std::vector<ModelFit> fits;
+  for (Model model : candidates) {
+    fits.push_back(
+        fit_model(raw, model, refined_start, options, options.loss, loss_scale));
+  }
+  // Model choice: the lowest BIC among the fits that worked.
+  const ModelFit* chosen = nullptr;
+  for (const ModelFit& candidate : fits) {
+    if (candidate.ok && (chosen == nullptr || candidate.bic < chosen->bic)) {
+      chosen = &candidate;
+    }
+  }
+  if (chosen == nullptr) {
+    return failure(std::move(summary), fits.back().status, fits.back().message);
+  }
+  summary.model = chosen->model;
+  if (options.model == Model::kAuto) {
+    std::string reason = "BIC:";
+    for (const ModelFit& candidate : fits) {
+      reason += printf_string(" %s %.1f", to_string(candidate.model), candidate.bic);
+    }
+    summary.model_reason = reason + "; lowest chosen";
+  } else {
+    summary.model_reason = "requested";
+  }
+  summary.noise_sigma = chosen->noise_sigma;
+  summary.outlier_indices = chosen->outliers;
+  if (options.refine) {
+    summary.iterations = chosen->refined.iterations;
+    summary.termination = chosen->refined.termination;
+    summary.solver_report = chosen->refined.report;
+  } else {
+    summary.termination = "ALGEBRAIC";
+    summary.solver_report = "algebraic fit only (refine = false)";
+  }
 
   // Calibration W = F M^-1: F given, or det(M)^(1/3) so that det W = 1.
-  const double determinant = shape.determinant();
-  const double field = options.field_strength.has_value() ? *options.field_strength
-                                                          : std::cbrt(determinant);
+  const Eigen::Matrix3d& shape = chosen->ellipsoid.shape;
+  const double field = options.field_strength.has_value()
+                           ? *options.field_strength
+                           : std::cbrt(shape.determinant());
   Calibration& calibration = summary.calibration;
-  calibration.offset = centre;
+  calibration.offset = chosen->ellipsoid.centre;
   calibration.soft_iron = field * shape.inverse();
   calibration.soft_iron =
       0.5 * (calibration.soft_iron + calibration.soft_iron.transpose()).eval();
@@ -262,7 +418,9 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
                    "the fit produced an invalid calibration: " + invalid);
   }
   summary.status = FitStatus::kOk;
-  summary.message = "algebraic fit only (refinement not yet implemented)";
+  summary.message =
+      printf_string("fitted %s model to %lld samples", to_string(summary.model),
+                    static_cast<long long>(raw.cols()));
   return summary;
 }
 

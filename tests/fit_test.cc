@@ -7,6 +7,8 @@
 #include <random>
 #include <string>
 
+#include "magcal/simulate.h"
+
 namespace magcal {
 namespace {
 
@@ -136,6 +138,67 @@ TEST(Fit, BriefReportMentionsStatusAndRms) {
   const std::string report = summary.BriefReport();
   EXPECT_NE(report.find("status: ok"), std::string::npos) << report;
   EXPECT_NE(report.find("RMS"), std::string::npos) << report;
+}
+
+TEST(Fit, ReportsOutlierBursts) {
+  SimulationOptions options;
+  options.truth = thesis_truth();
+  options.samples = 5000;
+  options.outlier_fraction = 0.02;
+  options.seed = kSeed;
+  const Simulation simulation = simulate(options);
+  const FitSummary summary = fit(simulation.raw, FitOptions());
+  ASSERT_TRUE(summary.ok()) << summary.message;
+  // Bursts of field size are many sigma away; a few of them land near the surface by
+  // chance (a disturbance of radius F added to a point on a sphere of radius F), so
+  // require most, not all, to be flagged, and nearly no clean sample (P(|z|>4) = 6e-5).
+  int flagged_bursts = 0, false_alarms = 0;
+  for (std::int64_t index : summary.outlier_indices) {
+    if (simulation.outlier[static_cast<std::size_t>(index)]) {
+      ++flagged_bursts;
+    } else {
+      ++false_alarms;
+    }
+  }
+  EXPECT_GT(flagged_bursts, 0.8 * 0.02 * 5000);
+  EXPECT_LE(false_alarms, 3);
+  // The noise estimate ignores the bursts: sigma = sqrt(0.3^2 + 0.15^2 / 12) = 0.303.
+  EXPECT_NEAR(summary.noise_sigma, 0.303, 0.03);
+  EXPECT_GT(summary.loss_scale, 0.0);
+}
+
+TEST(Fit, AutoChoosesTheModelTheDataNeed) {
+  SimulationOptions options;
+  options.samples = 3000;
+  options.seed = kSeed;
+  // A rotated ellipsoid needs the symmetric model.
+  options.truth = thesis_truth();
+  FitOptions fit_options;
+  fit_options.model = Model::kAuto;
+  FitSummary summary = fit(simulate(options).raw, fit_options);
+  ASSERT_TRUE(summary.ok()) << summary.message;
+  EXPECT_EQ(summary.model, Model::kSymmetric) << summary.model_reason;
+  EXPECT_NE(summary.model_reason.find("BIC"), std::string::npos);
+  // Hard iron only: the sphere wins (the extra parameters do not pay for ln N each).
+  options.truth =
+      make_distortion({10.0, -20.0, 5.0}, {1.0, 1.0, 1.0}, {0.0, 0.0, 0.0}, 48.0);
+  summary = fit(simulate(options).raw, fit_options);
+  ASSERT_TRUE(summary.ok()) << summary.message;
+  EXPECT_EQ(summary.model, Model::kSphere) << summary.model_reason;
+}
+
+TEST(Fit, RefinementConvergesAndReportsTheSolver) {
+  SimulationOptions options;
+  options.truth = thesis_truth();
+  options.samples = 2000;
+  const FitSummary summary = fit(simulate(options).raw, FitOptions());
+  ASSERT_TRUE(summary.ok()) << summary.message;
+  EXPECT_EQ(summary.termination, "CONVERGENCE");
+  EXPECT_GT(summary.iterations, 0);
+  EXPECT_NE(summary.solver_report.find("Ceres"), std::string::npos);
+  // After calibration |h| spreads by about the noise (0.3 uT); before, by the distortion.
+  EXPECT_LT(summary.rms_after, 0.5);
+  EXPECT_GT(summary.rms_before, 5.0 * summary.rms_after);
 }
 
 }  // namespace

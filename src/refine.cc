@@ -1,0 +1,394 @@
+// Geometric refinement. The maths is in docs/likelihood.md.
+#include "refine.h"
+
+#include <ceres/ceres.h>
+#include <ceres/sphere_manifold.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+namespace magcal::internal {
+namespace {
+
+// Samples per Ceres residual block in the projection form. Large enough that Ceres'
+// per-block bookkeeping is negligible (10^6 samples = 1000 blocks), small enough that
+// the two evaluation threads get many blocks each.
+constexpr Eigen::Index kChunk = 1024;
+// Newton on the Lagrange multiplier converges quadratically from its safe side; 60 steps
+// is far more than the ~5 it takes, and bounds the work on pathological input.
+constexpr int kMaxNewtonSteps = 60;
+// Ceres tolerances. The ML estimate must be converged to well under its standard
+// deviation: near the optimum the cost excess is 0.5 delta^T H delta with H = J^T J, and
+// the cost is about 0.5 N sigma^2, so a relative cost change epsilon leaves the
+// parameters about sqrt(2 epsilon N) standard deviations away: 0.0014 for epsilon =
+// 1e-12 and N = 10^6 (Ceres' default 1e-6 would leave 0.17 at N = 14326).
+constexpr double kFunctionTolerance = 1e-12;
+constexpr double kGradientTolerance = 1e-14;
+constexpr double kParameterTolerance = 1e-12;
+
+// Shape matrix of a model from its parameters (after the 3 offset entries).
+template <typename T>
+Eigen::Matrix<T, 3, 3> shape_matrix(int parameter_count, const T* p) {
+  Eigen::Matrix<T, 3, 3> m = Eigen::Matrix<T, 3, 3>::Zero();
+  if (parameter_count == 4) {
+    m(0, 0) = m(1, 1) = m(2, 2) = p[3];
+  } else if (parameter_count == 6) {
+    m(0, 0) = p[3];
+    m(1, 1) = p[4];
+    m(2, 2) = p[5];
+  } else {
+    m(0, 0) = p[3];
+    m(0, 1) = m(1, 0) = p[4];
+    m(0, 2) = m(2, 0) = p[5];
+    m(1, 1) = p[6];
+    m(1, 2) = m(2, 1) = p[7];
+    m(2, 2) = p[8];
+  }
+  return m;
+}
+
+std::unique_ptr<ceres::LossFunction> make_loss(Loss loss, double scale) {
+  switch (loss) {
+    case Loss::kHuber:
+      return std::make_unique<ceres::HuberLoss>(scale);
+    case Loss::kCauchy:
+      return std::make_unique<ceres::CauchyLoss>(scale);
+    default:
+      return nullptr;
+  }
+}
+
+// Signed distances of a chunk of samples to the ellipsoid of the parameters, with the
+// robust loss folded in as r~ = sign(d) sqrt(rho(d^2)), so that Ceres' cost 0.5 sum r~^2
+// is the robust objective; dr~/dd = rho'(d^2) |d| / sqrt(rho(d^2)).
+class ProjectionCost final : public ceres::CostFunction {
+ public:
+  ProjectionCost(const Eigen::Ref<const Eigen::Matrix3Xd>* raw, Eigen::Index begin,
+                 Eigen::Index end, Model model, const ceres::LossFunction* loss)
+      : raw_(raw), begin_(begin), model_(model), loss_(loss) {
+    set_num_residuals(static_cast<int>(end - begin));
+    mutable_parameter_block_sizes()->push_back(parameter_count(model));
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    const int p = parameter_count(model_);
+    const Ellipsoid ellipsoid = from_parameters(model_, parameters[0]);
+    const EllipsoidProjector projector(ellipsoid);
+    if (!projector.valid()) return false;  // Ceres rejects the step and shrinks it
+    double* jacobian = jacobians != nullptr ? jacobians[0] : nullptr;
+    for (int i = 0; i < num_residuals(); ++i) {
+      const ClosestPoint point = projector.project((*raw_).col(begin_ + i));
+      const double d = point.signed_distance;
+      double scale = 1.0;
+      if (loss_ != nullptr) {
+        double rho[3];
+        loss_->Evaluate(d * d, rho);
+        const double root = std::sqrt(rho[0]);
+        residuals[i] = std::copysign(root, d);
+        scale = root > 0.0 ? rho[1] * std::abs(d) / root : std::sqrt(rho[1]);
+      } else {
+        residuals[i] = d;
+      }
+      if (!std::isfinite(residuals[i])) return false;
+      if (jacobian != nullptr) {
+        double* row = jacobian + static_cast<std::ptrdiff_t>(i) * p;
+        distance_jacobian(model_, point, row);
+        for (int k = 0; k < p; ++k) row[k] *= scale;
+      }
+    }
+    return true;
+  }
+
+ private:
+  const Eigen::Ref<const Eigen::Matrix3Xd>* raw_;
+  Eigen::Index begin_;
+  Model model_;
+  const ceres::LossFunction* loss_;
+};
+
+// Reference form: residual m - (b + M u) with u on the unit sphere.
+template <int kParameters>
+struct LatentResidual {
+  explicit LatentResidual(const Eigen::Vector3d& raw) : raw(raw) {}
+
+  template <typename T>
+  bool operator()(const T* parameters, const T* direction, T* residual) const {
+    const Eigen::Matrix<T, 3, 3> m = shape_matrix(kParameters, parameters);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> u(direction);
+    const Eigen::Map<const Eigen::Matrix<T, 3, 1>> b(parameters);
+    Eigen::Map<Eigen::Matrix<T, 3, 1>> r(residual);
+    r = raw.cast<T>() - (b + m * u);
+    return true;
+  }
+
+  static ceres::CostFunction* Create(const Eigen::Vector3d& raw) {
+    return new ceres::AutoDiffCostFunction<LatentResidual, 3, kParameters, 3>(
+        new LatentResidual(raw));
+  }
+
+  Eigen::Vector3d raw;
+};
+
+ceres::CostFunction* make_latent_residual(Model model, const Eigen::Vector3d& raw) {
+  switch (parameter_count(model)) {
+    case 4:
+      return LatentResidual<4>::Create(raw);
+    case 6:
+      return LatentResidual<6>::Create(raw);
+    default:
+      return LatentResidual<9>::Create(raw);
+  }
+}
+
+bool valid_model(Model model) {
+  return model == Model::kSphere || model == Model::kDiagonal ||
+         model == Model::kSymmetric;
+}
+
+RefineResult finish(const ceres::Solver::Summary& summary, Model model,
+                    const Eigen::VectorXd& parameters, bool verbose) {
+  RefineResult result;
+  result.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  result.termination = ceres::TerminationTypeToString(summary.termination_type);
+  result.report = verbose ? summary.FullReport() : summary.BriefReport();
+  result.final_cost = summary.final_cost;
+  result.ellipsoid = from_parameters(model, parameters.data());
+  const bool usable = summary.termination_type == ceres::CONVERGENCE ||
+                      summary.termination_type == ceres::NO_CONVERGENCE;
+  if (!usable) {
+    result.message = "the refinement failed: " + summary.message;
+    return result;
+  }
+  if (!parameters.allFinite() || !EllipsoidProjector(result.ellipsoid).valid()) {
+    result.message = "the refinement produced an invalid ellipsoid";
+    return result;
+  }
+  result.success = true;
+  return result;
+}
+
+ceres::Solver::Options solver_options(const RefineOptions& options) {
+  ceres::Solver::Options solver;
+  solver.max_num_iterations = options.max_iterations;
+  solver.num_threads = std::max(1, options.num_threads);
+  solver.function_tolerance = kFunctionTolerance;
+  solver.gradient_tolerance = kGradientTolerance;
+  solver.parameter_tolerance = kParameterTolerance;
+  solver.logging_type = ceres::SILENT;
+  solver.minimizer_progress_to_stdout = false;
+  return solver;
+}
+
+}  // namespace
+
+EllipsoidProjector::EllipsoidProjector(const Ellipsoid& ellipsoid)
+    : centre_(ellipsoid.centre) {
+  if (!ellipsoid.centre.allFinite() || !ellipsoid.shape.allFinite()) return;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(ellipsoid.shape);
+  if (eigen.info() != Eigen::Success) return;
+  axes_ = eigen.eigenvectors();
+  semi_axes_ = eigen.eigenvalues();
+  valid_ = semi_axes_.minCoeff() > 0.0 &&
+           semi_axes_.minCoeff() > 1e-12 * semi_axes_.maxCoeff();
+}
+
+ClosestPoint EllipsoidProjector::project(const Eigen::Vector3d& raw) const {
+  // Principal coordinates y; the closest point z_k = a_k^2 y_k / (a_k^2 + t) where t
+  // solves f(t) = sum (a_k y_k / (a_k^2 + t))^2 - 1 = 0 on t > -min a_k^2. f is convex
+  // and decreasing there, so Newton started where f >= 0 climbs monotonically to the
+  // root. t0 = max_k (a_k |y_k| - a_k^2) has f(t0) >= 0 (its own term is >= 1).
+  const Eigen::Vector3d y = axes_.transpose() * (raw - centre_);
+  const Eigen::Vector3d a = semi_axes_;
+  const Eigen::Vector3d a2 = a.cwiseProduct(a);
+  const double a2_min = a2.minCoeff();
+  double t = -a2_min;
+  for (int k = 0; k < 3; ++k) t = std::max(t, a(k) * std::abs(y(k)) - a2(k));
+  if (t <= -a2_min) {
+    // y has no component along the shortest axis and sits deep inside: nudge t off
+    // the pole; the iteration below then finds the root if there is one.
+    t = -a2_min * (1.0 - 1e-12);
+  }
+  for (int step = 0; step < kMaxNewtonSteps; ++step) {
+    const Eigen::Vector3d denominator = a2.array() + t;
+    const Eigen::Vector3d q = a.cwiseProduct(y).cwiseQuotient(denominator);
+    const double f = q.squaredNorm() - 1.0;
+    const double slope = -2.0 * q.cwiseAbs2().cwiseQuotient(denominator).sum();
+    if (!(slope < 0.0)) break;
+    double next = t - f / slope;
+    // Stay in the domain if round-off put us on the wrong side of the root.
+    if (next <= -a2_min) next = 0.5 * (t - a2_min);
+    const double change = std::abs(next - t);
+    t = next;
+    if (change <= 1e-15 * (std::abs(t) + a2.maxCoeff())) break;
+  }
+  const Eigen::Vector3d z = a2.cwiseProduct(y).cwiseQuotient((a2.array() + t).matrix());
+  Eigen::Vector3d u_principal = z.cwiseQuotient(a);
+  const double u_norm = u_principal.norm();
+  if (u_norm > 0.0 && std::isfinite(u_norm)) {
+    u_principal /= u_norm;
+  } else {
+    u_principal = Eigen::Vector3d::Zero();
+    Eigen::Index shortest;
+    a.minCoeff(&shortest);
+    u_principal(shortest) = 1.0;
+  }
+  // Snap z onto the surface with the normalised direction, then the outward normal is
+  // the gradient of |z / a|^2, i.e. u_principal / a.
+  const Eigen::Vector3d on_surface = a.cwiseProduct(u_principal);
+  const Eigen::Vector3d n_principal = u_principal.cwiseQuotient(a).normalized();
+  ClosestPoint point;
+  point.direction = axes_ * u_principal;
+  point.normal = axes_ * n_principal;
+  point.signed_distance = n_principal.dot(y - on_surface);
+  return point;
+}
+
+int parameter_count(Model model) {
+  switch (model) {
+    case Model::kSphere:
+      return 4;
+    case Model::kDiagonal:
+      return 6;
+    default:
+      return 9;
+  }
+}
+
+Eigen::VectorXd to_parameters(Model model, const Ellipsoid& ellipsoid) {
+  Eigen::VectorXd p(parameter_count(model));
+  p.head<3>() = ellipsoid.centre;
+  const Eigen::Matrix3d& m = ellipsoid.shape;
+  if (model == Model::kSphere) {
+    p(3) = std::cbrt(m.determinant());
+  } else if (model == Model::kDiagonal) {
+    p.tail<3>() = m.diagonal();
+  } else {
+    p.tail<6>() << m(0, 0), m(0, 1), m(0, 2), m(1, 1), m(1, 2), m(2, 2);
+  }
+  return p;
+}
+
+Ellipsoid from_parameters(Model model, const double* parameters) {
+  Ellipsoid ellipsoid;
+  ellipsoid.centre = Eigen::Map<const Eigen::Vector3d>(parameters);
+  ellipsoid.shape = shape_matrix(parameter_count(model), parameters);
+  return ellipsoid;
+}
+
+void distance_jacobian(Model model, const ClosestPoint& point, double* row) {
+  // d = n . (m - b - M u*): dd/db = -n, dd/dM_jk = -n^T dM/dM_jk u*.
+  const Eigen::Vector3d& n = point.normal;
+  const Eigen::Vector3d& u = point.direction;
+  row[0] = -n(0);
+  row[1] = -n(1);
+  row[2] = -n(2);
+  if (model == Model::kSphere) {
+    row[3] = -n.dot(u);
+  } else if (model == Model::kDiagonal) {
+    row[3] = -n(0) * u(0);
+    row[4] = -n(1) * u(1);
+    row[5] = -n(2) * u(2);
+  } else {
+    row[3] = -n(0) * u(0);
+    row[4] = -(n(0) * u(1) + n(1) * u(0));
+    row[5] = -(n(0) * u(2) + n(2) * u(0));
+    row[6] = -n(1) * u(1);
+    row[7] = -(n(1) * u(2) + n(2) * u(1));
+    row[8] = -n(2) * u(2);
+  }
+}
+
+bool project_all(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                 const Ellipsoid& ellipsoid, Eigen::VectorXd* distances,
+                 Eigen::Matrix3Xd* directions) {
+  const EllipsoidProjector projector(ellipsoid);
+  if (!projector.valid()) return false;
+  if (distances != nullptr) distances->resize(raw.cols());
+  if (directions != nullptr) directions->resize(3, raw.cols());
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    const ClosestPoint point = projector.project(raw.col(i));
+    if (distances != nullptr) (*distances)(i) = point.signed_distance;
+    if (directions != nullptr) directions->col(i) = point.direction;
+  }
+  return true;
+}
+
+RefineResult refine(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const Ellipsoid& start,
+                    const RefineOptions& options) {
+  RefineResult result;
+  if (!valid_model(options.model)) {
+    result.message = "refine: model must be sphere, diagonal or symmetric";
+    return result;
+  }
+  if (options.loss != Loss::kNone && !(options.loss_scale > 0.0)) {
+    result.message = "refine: the robust loss needs a positive scale";
+    return result;
+  }
+  if (!EllipsoidProjector(start).valid()) {
+    result.message = "refine: the starting ellipsoid is not valid";
+    return result;
+  }
+  const std::unique_ptr<ceres::LossFunction> loss =
+      make_loss(options.loss, options.loss_scale);
+  Eigen::VectorXd parameters = to_parameters(options.model, start);
+  ceres::Problem::Options problem_options;
+  problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  for (Eigen::Index begin = 0; begin < raw.cols(); begin += kChunk) {
+    const Eigen::Index end = std::min<Eigen::Index>(raw.cols(), begin + kChunk);
+    problem.AddResidualBlock(
+        new ProjectionCost(&raw, begin, end, options.model, loss.get()), nullptr,
+        parameters.data());
+  }
+  ceres::Solver::Options solver = solver_options(options);
+  // 4 to 9 parameters: the normal equations are tiny and dense.
+  solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  return finish(summary, options.model, parameters, options.verbose);
+}
+
+RefineResult refine_latent(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                           const Ellipsoid& start, const RefineOptions& options) {
+  RefineResult result;
+  if (!valid_model(options.model)) {
+    result.message = "refine_latent: model must be sphere, diagonal or symmetric";
+    return result;
+  }
+  Eigen::Matrix3Xd directions;
+  if (!project_all(raw, start, nullptr, &directions)) {
+    result.message = "refine_latent: the starting ellipsoid is not valid";
+    return result;
+  }
+  const std::unique_ptr<ceres::LossFunction> loss =
+      make_loss(options.loss, options.loss_scale);
+  Eigen::VectorXd parameters = to_parameters(options.model, start);
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  ceres::SphereManifold<3> sphere;
+  auto* ordering = new ceres::ParameterBlockOrdering;
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    double* u = directions.col(i).data();
+    problem.AddResidualBlock(make_latent_residual(options.model, raw.col(i)), loss.get(),
+                             parameters.data(), u);
+    problem.SetManifold(u, &sphere);
+    ordering->AddElementToGroup(u, 0);
+  }
+  ordering->AddElementToGroup(parameters.data(), 1);
+  ceres::Solver::Options solver = solver_options(options);
+  // Eliminate the directions (2x2 per sample) first.
+  solver.linear_solver_type = ceres::DENSE_SCHUR;
+  solver.linear_solver_ordering.reset(ordering);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver, &problem, &summary);
+  return finish(summary, options.model, parameters, options.verbose);
+}
+
+}  // namespace magcal::internal

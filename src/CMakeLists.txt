@@ -23,6 +23,7 @@ add_library(magcal
   read.cc
   samples.cc
   refine.cc
+  c_header.cc
   version.cc
 )
 add_library(magcal::magcal ALIAS magcal)

@@ -1,0 +1,185 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "magcal/export.h"
+
+namespace magcal {
+namespace {
+
+// Values chosen to break a naive printer: integers (need a '.' before 'f'), thirds (need
+// 9 digits to round-trip a float), a tiny and a huge magnitude (exponent form),
+// negatives.
+Calibration TrickyCalibration() {
+  Calibration calibration;
+  calibration.offset = Eigen::Vector3d(-14.2737, 1.0 / 3.0, 1.0e20);
+  calibration.soft_iron << 1.0, 1.0 / 3.0, -2.5e-7, 1.0 / 3.0, 0.987654321, 0.0, -2.5e-7,
+      0.0, 2.0;
+  calibration.field_strength = 48.5;
+  calibration.raw_units = "uT";
+  calibration.field_units = "uT";
+  return calibration;
+}
+
+ExportInfo SomeInfo() {
+  ExportInfo info;
+  info.date_utc = "2026-12-13T01:02:03Z";
+  info.samples = 14326;
+  info.model = "symmetric";
+  info.predicted_heading_error_deg = 0.123;
+  return info;
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+void WriteFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  out << text;
+}
+
+// Compiles `c_program` (which includes "calibration_data.h" = `header`) with the
+// project's C compiler in strict C99, runs it, and returns what it printed. Fails the
+// test on any compiler diagnostic or non-zero exit.
+std::string CompileAndRun(const std::string& header, const std::string& c_program,
+                          const std::string& name) {
+  const std::string dir = ::testing::TempDir() + "magcal_c_header_" + name;
+  std::system(("rm -rf '" + dir + "' && mkdir -p '" + dir + "'").c_str());
+  WriteFile(dir + "/calibration_data.h", header);
+  WriteFile(dir + "/main.c", c_program);
+  const std::string compile = std::string("'") + MAGCAL_C_COMPILER +
+                              "' -std=c99 -Wall -Wextra -pedantic -Werror -o '" + dir +
+                              "/main' '" + dir + "/main.c' > '" + dir + "/cc.log' 2>&1";
+  EXPECT_EQ(std::system(compile.c_str()), 0) << compile << "\n"
+                                             << ReadFile(dir + "/cc.log");
+  const std::string run = "'" + dir + "/main' > '" + dir + "/out.txt'";
+  EXPECT_EQ(std::system(run.c_str()), 0) << run;
+  return ReadFile(dir + "/out.txt");
+}
+
+// Prints every value with %a: hexadecimal, so exact.
+const char kPrintValues[] = R"(#include <stdio.h>
+#include "calibration_data.h"
+#include "calibration_data.h" /* twice: the guard must hold */
+static const float kOffset[3] = MAGCAL_CAL_OFFSET;
+static const float kSoftIron[3][3] = MAGCAL_CAL_SOFT_IRON;
+static const float kField = MAGCAL_CAL_FIELD_STRENGTH;
+int main(void) {
+  int i, j;
+  for (i = 0; i < 3; ++i) printf("%a\n", (double)kOffset[i]);
+  for (i = 0; i < 3; ++i)
+    for (j = 0; j < 3; ++j) printf("%a\n", (double)kSoftIron[i][j]);
+  printf("%a\n", (double)kField);
+  return 0;
+}
+)";
+
+TEST(CHeader, CompilesAsC99AndEveryFloatRoundTrips) {
+  const Calibration calibration = TrickyCalibration();
+  std::string header, error;
+  ASSERT_TRUE(to_c_header(calibration, SomeInfo(), &header, &error)) << error;
+  std::istringstream printed(CompileAndRun(header, kPrintValues, "roundtrip"));
+  std::vector<double> expected(calibration.offset.data(), calibration.offset.data() + 3);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j)
+      expected.push_back(calibration.soft_iron(i, j));  // row-major
+  }
+  expected.push_back(calibration.field_strength);
+  for (double value : expected) {
+    std::string line;
+    ASSERT_TRUE(std::getline(printed, line)) << "the C program printed too few values";
+    // Exact: the header holds the float nearest to each double, and %.9g round-trips any
+    // float, so the C compiler must read back that very float.
+    EXPECT_EQ(std::strtof(line.c_str(), nullptr), static_cast<float>(value))
+        << "value " << value << " came back as " << line;
+  }
+}
+
+TEST(CHeader, DefinesExactlyTheAgreedMacros) {
+  std::string header, error;
+  ASSERT_TRUE(to_c_header(TrickyCalibration(), SomeInfo(), &header, &error)) << error;
+  const std::regex define(R"(#define\s+(\w+))");
+  std::vector<std::string> names;
+  for (std::sregex_iterator it(header.begin(), header.end(), define), end; it != end;
+       ++it) {
+    names.push_back((*it)[1]);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"MAGCAL_CALIBRATION_DATA_H_",
+                                             "MAGCAL_CAL_OFFSET", "MAGCAL_CAL_SOFT_IRON",
+                                             "MAGCAL_CAL_FIELD_STRENGTH"}));
+  EXPECT_NE(header.find("#ifndef MAGCAL_CALIBRATION_DATA_H_"), std::string::npos);
+  EXPECT_NE(header.find("#define MAGCAL_CAL_FIELD_STRENGTH 48.5f"), std::string::npos);
+  // Integers get a decimal point: "1f" is not a C float literal.
+  EXPECT_NE(header.find("{{1.0f, 0.333333343f, -2.49999999e-07f}"), std::string::npos)
+      << header;
+}
+
+TEST(CHeader, CommentCarriesDateSamplesModelHeadingErrorAndUnits) {
+  std::string header, error;
+  ASSERT_TRUE(to_c_header(TrickyCalibration(), SomeInfo(), &header, &error)) << error;
+  for (const char* expected : {"2026-12-13T01:02:03Z", "14326", "symmetric",
+                               "0.123 deg RMS", "raw units:               uT"}) {
+    EXPECT_NE(header.find(expected), std::string::npos)
+        << "missing '" << expected << "'\n"
+        << header;
+  }
+}
+
+TEST(CHeader, UnknownInfoAndHostileUnitsStayInsideTheComment) {
+  Calibration calibration = TrickyCalibration();
+  calibration.raw_units = "*/ #error broken";
+  calibration.field_units.clear();
+  std::string header, error;
+  ASSERT_TRUE(to_c_header(calibration, ExportInfo(), &header, &error)) << error;
+  EXPECT_NE(header.find("samples:                 unknown"), std::string::npos) << header;
+  // Would fail to compile if "*/" closed the comment early.
+  CompileAndRun(header, kPrintValues, "hostile");
+}
+
+TEST(CHeader, RefusesInvalidCalibrations) {
+  struct Case {
+    const char* name;
+    Calibration calibration;
+    const char* reason;
+  };
+  std::vector<Case> cases;
+  Calibration nan_offset = TrickyCalibration();
+  nan_offset.offset.y() = std::numeric_limits<double>::quiet_NaN();
+  cases.push_back({"nan offset", nan_offset, "non-finite"});
+  Calibration asymmetric = TrickyCalibration();
+  asymmetric.soft_iron(0, 1) = 0.5;
+  cases.push_back({"asymmetric", asymmetric, "symmetric"});
+  Calibration zero_field = TrickyCalibration();
+  zero_field.field_strength = 0.0;
+  cases.push_back({"zero field", zero_field, "field_strength"});
+  Calibration too_big = TrickyCalibration();
+  too_big.offset.x() = 1e39;  // finite as a double, not as a float
+  cases.push_back({"beyond float", too_big, "float range"});
+
+  for (const Case& c : cases) {
+    std::string header = "untouched", error;
+    EXPECT_FALSE(to_c_header(c.calibration, SomeInfo(), &header, &error)) << c.name;
+    EXPECT_EQ(header, "untouched") << c.name;
+    EXPECT_NE(error.find(c.reason), std::string::npos) << c.name << ": " << error;
+  }
+}
+
+TEST(CHeader, UtcTimestampHasTheIsoShape) {
+  EXPECT_TRUE(std::regex_match(utc_now_iso8601(),
+                               std::regex(R"(\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}Z)")));
+}
+
+}  // namespace
+}  // namespace magcal

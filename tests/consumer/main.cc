@@ -6,6 +6,8 @@
 
 #include "magcal/calibration.h"
 #include "magcal/export.h"
+#include "magcal/fit.h"
+#include "magcal/simulate.h"
 #include "magcal/version.h"
 
 int main() {
@@ -22,6 +24,24 @@ int main() {
     std::fprintf(stderr, "to_c_header: %s\n%s\n", error.c_str(), header.c_str());
     return 1;
   }
-  std::printf("consumer: magcal %s ok\n", magcal::version());
+  // The whole pipeline through the installed library: simulate, fit, check.
+  magcal::SimulationOptions simulation;
+  simulation.truth = magcal::thesis_truth();
+  simulation.samples = 2000;
+  const magcal::Simulation data = magcal::simulate(simulation);
+  magcal::FitOptions options;
+  options.field_strength = simulation.truth.field_strength;
+  const magcal::FitSummary summary = magcal::fit(data.raw, options);
+  // 1 uT: a link-and-run check, not an accuracy test (the offset's standard error here is
+  // about 0.3 uT * sqrt(3 / 2000) = 0.01 uT; fit_test holds the real tolerances).
+  const double offset_error =
+      (summary.calibration.offset - simulation.truth.offset).norm();
+  if (!summary.ok() || !(offset_error < 1.0)) {
+    std::fprintf(stderr, "fit: %s (offset error %g uT)\n", summary.message.c_str(),
+                 offset_error);
+    return 1;
+  }
+  std::printf("consumer: magcal %s ok, fit offset error %.3g uT\n", magcal::version(),
+              offset_error);
   return 0;
 }

@@ -23,6 +23,7 @@ add_library(magcal
   read.cc
   samples.cc
   refine.cc
+  apply.cc
   c_header.cc
   version.cc
 )

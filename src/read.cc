@@ -437,11 +437,13 @@ struct Layout {
 
 class Reader {
  public:
-  Reader(const ReadOptions& options, ReadReport* report, Samples* samples)
+  Reader(const ReadOptions& options, ReadReport* report, Samples* samples,
+         const SampleSink* sink = nullptr)
       : options_(options),
         report_(*report),
         samples_(*samples),
-        subsampler_(options.max_samples) {
+        subsampler_(sink != nullptr ? 0 : options.max_samples),
+        sink_(sink) {
     // Validate() guarantees three indices or three names when columns is set.
     if (!options.columns.empty() && is_index(options.columns[0])) {
       std::array<std::size_t, 3> idx{};
@@ -483,6 +485,8 @@ class Reader {
   std::int64_t text_lines_ = 0;     // non-numeric lines before the layout
   bool all_times_ = true;
   std::optional<std::array<std::size_t, 3>> user_indices_;
+  const SampleSink* sink_ = nullptr;  // streaming: samples go here, not to subsampler_
+  std::int64_t streamed_ = 0;
 };
 
 bool Reader::Malformed(std::string reason, ReadReport::Status strict_status) {
@@ -675,6 +679,14 @@ bool Reader::ParseData(const std::vector<std::string_view>& fields,
     }
   }
   ++report_.samples_read;
+  if (sink_ != nullptr) {
+    ++streamed_;
+    if ((*sink_)(raw, line_number_, layout.time ? time : std::nan(""))) return true;
+    report_.status = ReadReport::Status::kIoError;
+    report_.message =
+        "reading stopped by the caller at line " + std::to_string(line_number_);
+    return false;
+  }
   subsampler_.Add(raw, line_number_, time);
   return true;
 }
@@ -774,10 +786,10 @@ std::string join_errors(const std::vector<LineError>& errors) {
 
 void Reader::Finish() {
   subsampler_.Finish();
-  const std::int64_t n = subsampler_.size();
+  const std::int64_t n = sink_ != nullptr ? streamed_ : subsampler_.size();
   report_.samples_kept = n;
-  samples_.raw.resize(3, n);
-  for (std::int64_t i = 0; i < n; ++i) {
+  samples_.raw.resize(3, subsampler_.size());
+  for (std::int64_t i = 0; i < subsampler_.size(); ++i) {
     for (int a = 0; a < 3; ++a) samples_.raw(a, i) = subsampler_.xyz()[3 * i + a];
   }
   samples_.line_numbers = subsampler_.lines();
@@ -897,8 +909,11 @@ bool ReadOptions::Validate(std::string* error) const {
   return true;
 }
 
-ReadReport read_samples(std::istream& input, const ReadOptions& options,
-                        Samples* samples) {
+namespace internal {
+namespace {
+
+ReadReport read(std::istream& input, const ReadOptions& options, const SampleSink* sink,
+                Samples* samples) {
   ReadReport report;
   *samples = Samples();
   samples->column_names = {"column 1", "column 2", "column 3"};
@@ -908,7 +923,7 @@ ReadReport read_samples(std::istream& input, const ReadOptions& options,
     report.message = error;
     return report;
   }
-  internal::Reader reader(options, &report, samples);
+  internal::Reader reader(options, &report, samples, sink);
   reader.Run(input);
   if (!report.ok()) {
     // Never hand back a partial set with an error status.
@@ -917,6 +932,20 @@ ReadReport read_samples(std::istream& input, const ReadOptions& options,
     samples->column_names = names;
   }
   return report;
+}
+
+}  // namespace
+
+ReadReport read_samples_streaming(std::istream& input, const ReadOptions& options,
+                                  const SampleSink& sink, Samples* samples) {
+  return read(input, options, &sink, samples);
+}
+
+}  // namespace internal
+
+ReadReport read_samples(std::istream& input, const ReadOptions& options,
+                        Samples* samples) {
+  return internal::read(input, options, nullptr, samples);
 }
 
 ReadReport read_samples(const std::string& path, const ReadOptions& options,

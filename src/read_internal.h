@@ -5,10 +5,13 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <istream>
 #include <string>
 #include <string_view>
 #include <vector>
+
+#include "magcal/samples.h"
 
 namespace magcal {
 namespace internal {
@@ -87,6 +90,19 @@ class Subsampler {
   bool reduced_ = false;
   int cells_ = 0;
 };
+
+// Receives each sample as soon as it is parsed: raw (input units), its 1-based line, and
+// its time in seconds (NaN when the input has no time column). Returns false to stop.
+using SampleSink =
+    std::function<bool(const Eigen::Vector3d& raw, std::int64_t line, double time_s)>;
+
+// read_samples() without collecting: the same parsing, but each sample goes to `sink`, so
+// memory stays bounded whatever the input (for magcal_fit --apply). options.max_samples
+// is ignored. On return *samples holds the column names and units only (raw is empty) and
+// report.samples_kept counts the samples passed to sink. When sink returns false, reading
+// stops with status kIoError.
+ReadReport read_samples_streaming(std::istream& input, const ReadOptions& options,
+                                  const SampleSink& sink, Samples* samples);
 
 }  // namespace internal
 }  // namespace magcal

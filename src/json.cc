@@ -18,6 +18,8 @@ namespace internal {
 namespace {
 
 using Json = nlohmann::json;
+// The writer keeps the keys in the documented order ("format" first).
+using OrderedJson = nlohmann::ordered_json;
 
 // A calibration is a few hundred bytes, a full report with covariance a few KiB. 1 MiB
 // refuses a wrong file (a log passed as --apply) before it is parsed.
@@ -81,6 +83,44 @@ Json matrix(const Eigen::MatrixXd& m) {
   return rows;
 }
 
+// Like dump(2), but an array of numbers or strings stays on one line, so a matrix reads
+// as rows. Invalid UTF-8 (a header of binary garbage) is replaced, never thrown about.
+std::string pretty(const OrderedJson& j, int indent) {
+  auto scalar = [](const OrderedJson& v) {
+    return v.dump(-1, ' ', false, OrderedJson::error_handler_t::replace);
+  };
+  const std::string pad(static_cast<std::size_t>(indent) + 2, ' ');
+  if (j.is_object()) {
+    if (j.empty()) return "{}";
+    std::string out = "{";
+    bool first = true;
+    for (const auto& item : j.items()) {
+      out += (first ? "\n" : ",\n") + pad + scalar(OrderedJson(item.key())) + ": " +
+             pretty(item.value(), indent + 2);
+      first = false;
+    }
+    return out + "\n" + std::string(static_cast<std::size_t>(indent), ' ') + "}";
+  }
+  if (j.is_array()) {
+    const bool flat = std::none_of(
+        j.begin(), j.end(), [](const OrderedJson& e) { return e.is_structured(); });
+    std::string out = "[";
+    bool first = true;
+    for (const auto& e : j) {
+      if (flat) {
+        out += (first ? "" : ", ") + scalar(e);
+      } else {
+        out += (first ? "\n" : ",\n") + pad + pretty(e, indent + 2);
+      }
+      first = false;
+    }
+    if (!flat && !j.empty())
+      out += "\n" + std::string(static_cast<std::size_t>(indent), ' ');
+    return out + "]";
+  }
+  return scalar(j);
+}
+
 // Deepest nesting of [ and { outside strings; stops counting past kMaxDepth.
 int nesting_depth(const std::string& text) {
   int depth = 0, deepest = 0;
@@ -141,8 +181,8 @@ bool read_string(const Json& object, const char* name, std::string* out,
 
 std::string to_json(const Calibration& calibration, const FitSummary* summary,
                     const ReadReport* read_report) {
-  using internal::Json;
   using internal::number;
+  using Json = internal::OrderedJson;
   Json j;
   j["format"] = kCalibrationFormat;
   j["offset"] = internal::vector3(calibration.offset);
@@ -195,8 +235,7 @@ std::string to_json(const Calibration& calibration, const FitSummary* summary,
     r["errors"] = errors;
     j["input"] = r;
   }
-  // Invalid UTF-8 (a header of binary garbage) is replaced, never thrown about.
-  return j.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
+  return internal::pretty(j, 0) + "\n";
 }
 
 bool calibration_from_json(const std::string& text, Calibration* calibration,

@@ -600,12 +600,20 @@ bool Reader::StartWithoutHeader(std::size_t field_count, char separator) {
     layout.mag = {1, 2, 3};  // a leading timestamp or sample counter
   } else if (field_count > 4) {
     report_.status = ReadReport::Status::kBadColumns;
+    const std::string example = std::to_string(field_count - 2) + "," +
+                                std::to_string(field_count - 1) + "," +
+                                std::to_string(field_count);
     report_.message =
-        "line " + std::to_string(line_number_) + " has " + std::to_string(field_count) +
-        " numeric columns and no header names the magnetometer axes: choose "
-        "them with --columns (e.g. --columns " +
-        std::to_string(field_count - 2) + "," + std::to_string(field_count - 1) + "," +
-        std::to_string(field_count) + ")";
+        (candidate_header_.empty()
+             ? "line " + std::to_string(line_number_) + " has " +
+                   std::to_string(field_count) +
+                   " numeric columns and no header names the magnetometer axes"
+             : "no magnetometer columns named in the header on line " +
+                   std::to_string(candidate_header_line_) + " ('" +
+                   excerpt(candidate_header_) + "'), and line " +
+                   std::to_string(line_number_) + " has " + std::to_string(field_count) +
+                   " numeric columns") +
+        ": choose them with --columns (e.g. --columns " + example + ")";
     return false;
   } else {
     return true;  // too few fields: reported as malformed by the caller
@@ -775,11 +783,18 @@ void Reader::Run(std::istream& input) {
   Finish();
 }
 
-std::string join_errors(const std::vector<LineError>& errors) {
+// "line 5: non-finite value...; line 9: ...; 12 more": at most three in a message, the
+// rest are in ReadReport::errors.
+std::string join_errors(const std::vector<LineError>& errors, std::int64_t total) {
+  constexpr std::size_t kInMessage = 3;
   std::string text;
-  for (const auto& e : errors) {
+  std::size_t shown = 0;
+  for (; shown < errors.size() && shown < kInMessage; ++shown) {
     if (!text.empty()) text += "; ";
-    text += "line " + std::to_string(e.line) + ": " + e.reason;
+    text += "line " + std::to_string(errors[shown].line) + ": " + errors[shown].reason;
+  }
+  if (total > static_cast<std::int64_t>(shown)) {
+    text += "; " + std::to_string(total - static_cast<std::int64_t>(shown)) + " more";
   }
   return text;
 }
@@ -803,11 +818,7 @@ void Reader::Finish() {
           ? std::string()
           : std::to_string(report_.lines_skipped) + " malformed line" +
                 (report_.lines_skipped == 1 ? "" : "s") + " (" +
-                join_errors(report_.errors) +
-                (report_.lines_skipped > static_cast<std::int64_t>(report_.errors.size())
-                     ? "; ..."
-                     : "") +
-                ")";
+                join_errors(report_.errors, report_.lines_skipped) + ")";
   if (n == 0) {
     report_.status = ReadReport::Status::kNoSamples;
     if (report_.lines_total == 0) {

@@ -355,7 +355,7 @@ TEST(ReadTest, OnlyTheFirstFewErrorsAreListed) {
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r.lines_skipped, 50);
   EXPECT_EQ(r.errors.size(), 5u);
-  EXPECT_THAT(r.message, HasSubstr("; ...)"));
+  EXPECT_THAT(r.message, HasSubstr("; 47 more)"));
 }
 
 TEST(ReadTest, StrictRefusesAnyMalformedLine) {

@@ -1,0 +1,254 @@
+// magcal_fit: fit a hard/soft-iron calibration to a magnetometer log.
+//
+//   magcal_fit data.csv                      short report on stdout
+//   magcal_fit data.csv -o cal.json          also write the calibration (never overwrites
+//                                            an existing file without --force)
+//   magcal_fit - --format json < data.csv    JSON on stdout, log on stdin
+//
+// Exit codes (README "magcal_fit"):
+//   0 fitted; 1 unreadable or malformed input; 2 the data cannot support a calibration
+//   (stderr says why); 3 bad usage.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cerrno>
+#include <charconv>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "magcal/fit.h"
+#include "magcal/read.h"
+#include "magcal/version.h"
+#include "output.h"
+
+namespace {
+
+constexpr int kExitFitted = 0;
+constexpr int kExitBadInput = 1;
+constexpr int kExitCannotCalibrate = 2;
+constexpr int kExitUsage = 3;
+
+struct Flags {
+  std::string input;
+  std::string output;
+  bool force = false;
+  std::string format = "text";
+  std::string columns;
+  bool strict = false;
+  std::string field;
+  std::string model = "symmetric";
+  std::string loss = "huber";
+  double max_heading_error_deg = magcal::FitOptions().max_heading_error_deg;
+  std::int64_t max_samples = 0;
+  bool verbose = false;
+};
+
+struct Config {
+  magcal::ReadOptions read;
+  magcal::FitOptions fit;
+  const magcal_fit::OutputFormat* format = nullptr;
+  std::string field_units;
+};
+
+int usage_error(const std::string& message) {
+  std::fprintf(stderr, "magcal_fit: %s\nRun with --help for more information.\n",
+               message.c_str());
+  return kExitUsage;
+}
+
+std::string display_name(const std::string& input) {
+  return input == "-" ? "<stdin>" : input;
+}
+
+// "48.5", "48.5uT" or "0.485 gauss": a positive number and optional units.
+bool parse_field(const std::string& text, double* value, std::string* units) {
+  const char* first = text.data();
+  const char* last = text.data() + text.size();
+  const auto result = std::from_chars(first, last, *value);
+  if (result.ec != std::errc() || !std::isfinite(*value) || !(*value > 0.0)) return false;
+  std::string rest(result.ptr, last);
+  rest.erase(0, rest.find_first_not_of(' '));
+  *units = rest;
+  return rest.find_first_of(" ,") == std::string::npos;
+}
+
+// Turns flags into options; on bad usage returns false with the reason.
+bool make_config(const Flags& flags, Config* config, std::string* error) {
+  config->format = magcal_fit::find_output_format(flags.format);
+  if (config->format == nullptr) {
+    *error = "--format: unknown format '" + flags.format + "'";
+    return false;
+  }
+  if (!flags.columns.empty()) {
+    std::string rest = flags.columns;
+    for (std::size_t at; (at = rest.find(',')) != std::string::npos;
+         rest.erase(0, at + 1)) {
+      config->read.columns.push_back(rest.substr(0, at));
+    }
+    config->read.columns.push_back(rest);
+  }
+  config->read.strict = flags.strict;
+  config->read.max_samples = flags.max_samples;
+  std::string why;
+  if (!config->read.Validate(&why)) {
+    *error = (why.rfind("columns", 0) == 0 ? "--" : "") + why;
+    if (why.rfind("max_samples", 0) == 0) *error = "--max-samples: " + why;
+    return false;
+  }
+  if (!magcal::parse_model(flags.model, &config->fit.model)) {
+    *error = "--model: unknown model '" + flags.model +
+             "' (sphere, diagonal, symmetric or auto)";
+    return false;
+  }
+  if (!magcal::parse_loss(flags.loss, &config->fit.loss)) {
+    *error = "--loss: unknown loss '" + flags.loss + "' (none, huber or cauchy)";
+    return false;
+  }
+  if (!flags.field.empty()) {
+    double value = 0.0;
+    if (!parse_field(flags.field, &value, &config->field_units)) {
+      *error =
+          "--field: expected a positive number with optional units, e.g. 48.5uT, got '" +
+          flags.field + "'";
+      return false;
+    }
+    config->fit.field_strength = value;
+  }
+  config->fit.max_heading_error_deg = flags.max_heading_error_deg;
+  config->fit.verbose = flags.verbose;
+  if (!config->fit.Validate(&why)) {
+    *error = why;
+    return false;
+  }
+  return true;
+}
+
+// Writes text to path: exclusively (never over an existing file) unless force, in which
+// case through a temporary file renamed over the old one.
+bool write_file(const std::string& path, const std::string& text, bool force,
+                std::string* error) {
+  const std::string target = force ? path + ".tmp." + std::to_string(::getpid()) : path;
+  std::FILE* file = std::fopen(target.c_str(), "wx");
+  if (file == nullptr) {
+    *error = "cannot create '" + target + "': " + std::strerror(errno);
+    return false;
+  }
+  const bool written = std::fwrite(text.data(), 1, text.size(), file) == text.size();
+  const bool closed = std::fclose(file) == 0;
+  if (!written || !closed) {
+    *error = "cannot write '" + target + "': " + std::strerror(errno);
+    std::remove(target.c_str());
+    return false;
+  }
+  if (force && std::rename(target.c_str(), path.c_str()) != 0) {
+    *error = "cannot replace '" + path + "': " + std::strerror(errno);
+    std::remove(target.c_str());
+    return false;
+  }
+  return true;
+}
+
+int run(const Flags& flags) {
+  Config config;
+  std::string error;
+  if (!make_config(flags, &config, &error)) return usage_error(error);
+  if (!flags.output.empty() && !flags.force) {
+    std::error_code ec;
+    if (std::filesystem::exists(flags.output, ec)) {
+      return usage_error(flags.output + " exists; use --force to overwrite it");
+    }
+  }
+
+  const std::string name = display_name(flags.input);
+  magcal::Samples samples;
+  const magcal::ReadReport read =
+      magcal::read_samples(flags.input, config.read, &samples);
+  if (read.status == magcal::ReadReport::Status::kInvalidOptions) {
+    return usage_error(read.message);
+  }
+  if (read.status == magcal::ReadReport::Status::kIoError) {
+    std::fprintf(stderr, "magcal_fit: %s\n", read.message.c_str());  // names the file
+    return kExitBadInput;
+  }
+  if (!read.ok()) {
+    std::fprintf(stderr, "magcal_fit: %s: %s\n", name.c_str(), read.message.c_str());
+    return kExitBadInput;
+  }
+  if (!read.message.empty()) {
+    std::fprintf(stderr, "magcal_fit: %s: warning: %s\n", name.c_str(),
+                 read.message.c_str());
+  }
+
+  magcal::FitSummary summary = magcal::fit(samples.raw, config.fit);
+  if (summary.status == magcal::FitStatus::kInvalidOptions) {
+    return usage_error(summary.message);
+  }
+  if (!summary.ok()) {
+    std::fprintf(stderr, "magcal_fit: %s: cannot calibrate (%s): %s\n", name.c_str(),
+                 magcal::to_string(summary.status), summary.message.c_str());
+    if (flags.verbose) std::fprintf(stderr, "%s", summary.BriefReport().c_str());
+    return kExitCannotCalibrate;
+  }
+  summary.calibration.raw_units = samples.units;
+  summary.calibration.field_units =
+      config.fit.field_strength ? config.field_units : samples.units;
+
+  const magcal_fit::FitResult result{flags.input, &samples, &read, &summary,
+                                     flags.verbose};
+  if (!flags.output.empty() &&
+      !write_file(flags.output, magcal_fit::write_json(result), flags.force, &error)) {
+    std::fprintf(stderr, "magcal_fit: %s\n", error.c_str());
+    return kExitBadInput;
+  }
+  const std::string text = config.format->write(result);
+  std::fwrite(text.data(), 1, text.size(), stdout);
+  return std::fflush(stdout) == 0 ? kExitFitted : kExitBadInput;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Flags flags;
+  CLI::App app{
+      "Fits a hard/soft-iron calibration h = W (m - b) to a 3-axis magnetometer log.\n"
+      "Exit codes: 0 fitted; 1 unreadable or malformed input; 2 the data cannot support\n"
+      "a calibration (stderr says why); 3 bad usage.",
+      "magcal_fit"};
+  app.set_version_flag("--version", std::string("magcal_fit ") + magcal::version());
+  app.add_option("input", flags.input, "Log file (CSV, TSV, whitespace), or - for stdin")
+      ->required();
+  app.add_option(
+      "-o,--output", flags.output,
+      "Write the calibration JSON here (refuses to overwrite without --force)");
+  app.add_flag("--force", flags.force, "Overwrite the -o file if it exists");
+  std::string formats;
+  for (const auto& f : magcal_fit::output_formats()) {
+    formats += std::string(formats.empty() ? "" : "; ") + f.name + ": " + f.help;
+  }
+  app.add_option("--format", flags.format, "Output on stdout: " + formats);
+  app.add_option("--columns", flags.columns,
+                 "Magnetometer columns: three header names (mx,my,mz) or 1-based "
+                 "indices (7,8,9); default: detect");
+  app.add_flag("--strict", flags.strict, "Any malformed line is an error (exit 1)");
+  app.add_option("--field", flags.field,
+                 "Local field strength with optional units, e.g. 48.5uT; default: "
+                 "keep input units (det W = 1)");
+  app.add_option("--model", flags.model, "sphere, diagonal, symmetric (default) or auto");
+  app.add_option("--loss", flags.loss, "none, huber (default) or cauchy");
+  app.add_option("--max-heading-error", flags.max_heading_error_deg,
+                 "Refuse (exit 2) when the predicted RMS heading error exceeds this, "
+                 "degrees (default 1)");
+  app.add_option("--max-samples", flags.max_samples,
+                 "Keep at most N samples, chosen to preserve coverage (0: all)");
+  app.add_flag("-v,--verbose", flags.verbose, "Print the full fit and read reports");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --version
+    return usage_error(e.what());
+  }
+  return run(flags);
+}

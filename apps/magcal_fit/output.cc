@@ -1,0 +1,98 @@
+#include "output.h"
+
+#include <cstdio>
+#include <string>
+
+#include "magcal/json.h"
+#include "magcal/version.h"
+
+namespace magcal_fit {
+namespace {
+
+std::string format(const char* fmt, double a) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, fmt, a);
+  return buffer;
+}
+
+// " uT", or " (raw units)" when the input did not say.
+std::string units_suffix(const std::string& units, const char* unknown) {
+  return units.empty() ? std::string(" ") + unknown : " " + units;
+}
+
+}  // namespace
+
+std::string write_text(const FitResult& result) {
+  const magcal::ReadReport& read = *result.read_report;
+  const magcal::FitSummary& summary = *result.summary;
+  const magcal::Calibration& c = summary.calibration;
+  const std::string raw_units = units_suffix(c.raw_units, "(raw units)");
+  const std::string field_units = units_suffix(c.field_units, "(calibrated units)");
+  std::string out;
+  out += "magcal_fit " + std::string(magcal::version()) + ": " +
+         (result.input == "-" ? std::string("<stdin>") : result.input) + "\n";
+  out += "samples:        " + std::to_string(summary.samples_used) + " used, " +
+         std::to_string(read.lines_skipped) + " skipped";
+  if (read.subsampled) {
+    out += ", " + std::to_string(read.samples_read) + " read (subsampled, --max-samples)";
+  }
+  out += "\n";
+  if (!read.layout.empty()) out += "input:          " + read.layout + "\n";
+  out += "model:          " + std::string(magcal::to_string(summary.model));
+  if (!summary.model_reason.empty()) out += " (" + summary.model_reason + ")";
+  out += "\n";
+  out += "offset b:      ";
+  for (int i = 0; i < 3; ++i) out += format(" %12.6g", c.offset[i]);
+  out += raw_units + "\n";
+  for (int r = 0; r < 3; ++r) {
+    out += r == 0 ? "soft-iron W:   " : "               ";
+    for (int col = 0; col < 3; ++col) out += format(" %12.6f", c.soft_iron(r, col));
+    out += "\n";
+  }
+  out += "field strength: " + format("%.6g", c.field_strength) + field_units + "\n";
+  out += "RMS |h|-field:  before " + format("%.4g", summary.rms_before) + raw_units +
+         " (" + format("%.3g", summary.rms_before_percent) + " %), after " +
+         format("%.4g", summary.rms_after) + field_units + " (" +
+         format("%.3g", summary.rms_after_percent) + " %)\n";
+  if (summary.predicted_heading_error_deg > 0.0) {
+    out += "heading error:  " + format("%.3g", summary.predicted_heading_error_deg) +
+           " deg RMS (predicted)\n";
+  }
+  if (summary.coverage.cells > 0) {
+    out += "coverage:       " + format("%.0f", 100.0 * summary.coverage.fraction) +
+           " % of " + std::to_string(summary.coverage.cells) + " cells";
+    if (!summary.coverage.hints.empty())
+      out += " (" + summary.coverage.hints.front() + ")";
+    out += "\n";
+  }
+  if (!summary.message.empty()) out += "note:           " + summary.message + "\n";
+  if (result.verbose) {
+    out += "\n" + summary.BriefReport();
+    if (!summary.solver_report.empty()) out += summary.solver_report + "\n";
+    for (const magcal::LineError& e : read.errors) {
+      out += "skipped line " + std::to_string(e.line) + ": " + e.reason + "\n";
+    }
+  }
+  return out;
+}
+
+std::string write_json(const FitResult& result) {
+  return magcal::to_json(result.summary->calibration, result.summary, result.read_report);
+}
+
+const std::vector<OutputFormat>& output_formats() {
+  static const std::vector<OutputFormat> kFormats = {
+      {"text", "short human report (default)", write_text},
+      {"json", "the calibration JSON, as -o writes it", write_json},
+  };
+  return kFormats;
+}
+
+const OutputFormat* find_output_format(const std::string& name) {
+  for (const OutputFormat& f : output_formats()) {
+    if (name == f.name) return &f;
+  }
+  return nullptr;
+}
+
+}  // namespace magcal_fit

@@ -1,0 +1,41 @@
+// magcal_fit's output formats. Each format is one function from the run's results to
+// text; adding one (e.g. a C header) is a new function and one row in output_formats().
+#ifndef MAGCAL_APPS_MAGCAL_FIT_OUTPUT_H_
+#define MAGCAL_APPS_MAGCAL_FIT_OUTPUT_H_
+
+#include <string>
+#include <vector>
+
+#include "magcal/fit.h"
+#include "magcal/samples.h"
+
+namespace magcal_fit {
+
+// Everything a format may print. summary.calibration holds the units (raw_units,
+// field_units) set by main.cc.
+struct FitResult {
+  std::string input;  // the input path as given ("-" for stdin)
+  const magcal::Samples* samples = nullptr;
+  const magcal::ReadReport* read_report = nullptr;
+  const magcal::FitSummary* summary = nullptr;
+  bool verbose = false;
+};
+
+struct OutputFormat {
+  const char* name;  // the --format value
+  const char* help;  // one line for --help
+  std::string (*write)(const FitResult& result);
+};
+
+// The short human report: samples, offset, soft-iron matrix, field, RMS before/after.
+std::string write_text(const FitResult& result);
+// The calibration JSON (README "JSON format") with the fit and input sections.
+std::string write_json(const FitResult& result);
+
+// All formats, in --help order. The first is the default.
+const std::vector<OutputFormat>& output_formats();
+const OutputFormat* find_output_format(const std::string& name);
+
+}  // namespace magcal_fit
+
+#endif  // MAGCAL_APPS_MAGCAL_FIT_OUTPUT_H_

@@ -1,0 +1,393 @@
+// Runs the magcal_fit binary (MAGCAL_FIT_PATH) as a user would: exit codes, stdout,
+// stderr, files written. Also keeps README.md's "Bad inputs" table true.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "magcal/json.h"
+
+namespace magcal {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+std::string Slurp(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+void Spit(const fs::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+}
+
+std::string Quote(const std::string& arg) {
+  std::string q = "'";
+  for (char c : arg) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+class MagcalFitTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("magcal_fit_cli_" + std::to_string(::getpid()) + "_" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  fs::path Path(const std::string& name) const { return dir_ / name; }
+
+  // Runs magcal_fit with args (each quoted) and optional stdin file.
+  RunResult Run(const std::vector<std::string>& args,
+                const std::string& stdin_path = "") {
+    std::string command = Quote(MAGCAL_FIT_PATH);
+    for (const auto& a : args) command += " " + Quote(a);
+    command +=
+        " >" + Quote(Path("stdout").string()) + " 2>" + Quote(Path("stderr").string());
+    command += " <" + Quote(stdin_path.empty() ? "/dev/null" : stdin_path);
+    const int status = std::system(command.c_str());
+    RunResult r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = Slurp(Path("stdout"));
+    r.err = Slurp(Path("stderr"));
+    return r;
+  }
+
+  fs::path dir_;
+};
+
+// A clean, fittable log: 600 directions spread by a Fibonacci lattice over the sphere,
+// field 50, offset (20, -10, 5), a rotated soft-iron distortion, Gaussian noise 0.2
+// (fixed seed), written with 4 decimals under a MagX,MagY,MagZ header.
+std::string GoodLog(int samples = 600) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.2);
+  const Eigen::Matrix3d rotation =
+      Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  const Eigen::Matrix3d distortion =
+      rotation * Eigen::Vector3d(1.1, 0.95, 0.9).asDiagonal() * rotation.transpose();
+  const Eigen::Vector3d offset(20, -10, 5);
+  std::string text = "MagX,MagY,MagZ\n";
+  const double golden = M_PI * (3.0 - std::sqrt(5.0));
+  for (int i = 0; i < samples; ++i) {
+    const double z = 1.0 - 2.0 * (i + 0.5) / samples;
+    const double r = std::sqrt(1.0 - z * z);
+    const Eigen::Vector3d d(r * std::cos(golden * i), r * std::sin(golden * i), z);
+    const Eigen::Vector3d m = offset + distortion * (50.0 * d) +
+                              Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    char line[96];
+    std::snprintf(line, sizeof line, "%.4f,%.4f,%.4f\n", m.x(), m.y(), m.z());
+    text += line;
+  }
+  return text;
+}
+
+// ---------------------------------------------------------------- normal use
+
+TEST_F(MagcalFitTest, FitsAndPrintsAReport) {
+  Spit(Path("good.csv"), GoodLog());
+  const RunResult r = Run({Path("good.csv").string()});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  EXPECT_THAT(r.out, HasSubstr("samples:        600 used, 0 skipped"));
+  EXPECT_THAT(r.out, HasSubstr("offset b:"));
+  EXPECT_THAT(r.out, HasSubstr("soft-iron W:"));
+  EXPECT_THAT(r.out, HasSubstr("field strength:"));
+  EXPECT_THAT(r.out, HasSubstr("RMS |h|-field:  before"));
+}
+
+TEST_F(MagcalFitTest, JsonOutputIsValidAndRecoversTheOffset) {
+  Spit(Path("good.csv"), GoodLog());
+  const RunResult r = Run({Path("good.csv").string(), "--format", "json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Calibration c;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(r.out, &c, &error)) << error << "\n" << r.out;
+  // Offset error of a sphere-like fit ~ sigma * sqrt(3 / N) per axis = 0.2 * 0.07 =
+  // 0.014 (times the distortion's 1.1 at most); 0.15 is 10 sigma.
+  EXPECT_LT((c.offset - Eigen::Vector3d(20, -10, 5)).norm(), 0.15);
+  EXPECT_THAT(r.out, HasSubstr("\"fit\""));
+  EXPECT_THAT(r.out, HasSubstr("\"input\""));
+}
+
+TEST_F(MagcalFitTest, OutputFileRoundTrips) {
+  Spit(Path("good.csv"), GoodLog());
+  const std::string out = Path("cal.json").string();
+  RunResult r = Run({Path("good.csv").string(), "-o", out, "--format", "json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // -o writes exactly what --format json prints.
+  EXPECT_EQ(Slurp(out), r.out);
+  Calibration loaded;
+  std::string error;
+  ASSERT_TRUE(load_calibration(out, &loaded, &error)) << error;
+  // to_json -> calibration_from_json gives the same calibration, bit for bit.
+  Calibration again;
+  ASSERT_TRUE(calibration_from_json(to_json(loaded), &again, &error)) << error;
+  EXPECT_EQ(again.offset, loaded.offset);
+  EXPECT_EQ(again.soft_iron, loaded.soft_iron);
+  EXPECT_EQ(again.field_strength, loaded.field_strength);
+}
+
+TEST_F(MagcalFitTest, NeverOverwritesWithoutForce) {
+  Spit(Path("good.csv"), GoodLog());
+  const std::string out = Path("cal.json").string();
+  Spit(out, "precious");
+  RunResult r = Run({Path("good.csv").string(), "-o", out});
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_THAT(r.err, HasSubstr("exists; use --force"));
+  EXPECT_EQ(Slurp(out), "precious");
+  r = Run({Path("good.csv").string(), "-o", out, "--force"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  Calibration c;
+  std::string error;
+  EXPECT_TRUE(load_calibration(out, &c, &error)) << error;
+  // No temporary file is left behind.
+  int files = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir_)) ++files;
+  EXPECT_EQ(files, 4);  // good.csv, cal.json, stdout, stderr
+}
+
+TEST_F(MagcalFitTest, NoFileWrittenWhenTheFitFails) {
+  Spit(Path("flat.csv"),
+       "1,2,0\n3,4,0\n5,1,0\n2,2,0\n7,3,0\n1,9,0\n4,4,0\n8,1,0\n9,9,0\n"
+       "3,7,0\n6,2,0\n");
+  const std::string out = Path("cal.json").string();
+  const RunResult r = Run({Path("flat.csv").string(), "-o", out});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(MagcalFitTest, ReadsStdin) {
+  Spit(Path("good.csv"), GoodLog());
+  const RunResult r = Run({"-"}, Path("good.csv").string());
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("<stdin>"));
+}
+
+TEST_F(MagcalFitTest, FieldGivesUnits) {
+  Spit(Path("good.csv"), GoodLog());
+  const RunResult r =
+      Run({Path("good.csv").string(), "--field", "48.5uT", "--format", "json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  Calibration c;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(r.out, &c, &error)) << error;
+  EXPECT_EQ(c.field_strength, 48.5);
+  EXPECT_EQ(c.field_units, "uT");
+}
+
+TEST_F(MagcalFitTest, ColumnsAndMaxSamples) {
+  std::string log = GoodLog();
+  // Prefix each line with a counter: "n,x,y,z", header "n,a,b,c".
+  std::istringstream in(log);
+  std::string line, wide;
+  int n = 0;
+  while (std::getline(in, line)) {
+    wide += (n == 0 ? std::string("n,a,b,c") : std::to_string(n) + "," + line) + "\n";
+    ++n;
+  }
+  Spit(Path("wide.csv"), wide);
+  RunResult r =
+      Run({Path("wide.csv").string(), "--columns", "a,b,c", "--max-samples", "200"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("200 used"));
+  EXPECT_THAT(r.out, HasSubstr("600 read (subsampled"));
+  EXPECT_THAT(r.err, HasSubstr("kept 200 of 600 samples"));
+  r = Run({Path("wide.csv").string(), "--columns", "2,3,4"});
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
+TEST_F(MagcalFitTest, VersionAndHelp) {
+  RunResult r = Run({"--version"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_THAT(r.out, HasSubstr("magcal_fit 0."));
+  r = Run({"--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_THAT(r.out, HasSubstr("--max-heading-error"));
+  EXPECT_THAT(r.out, HasSubstr("Exit codes"));
+}
+
+TEST_F(MagcalFitTest, BadUsageExitsThree) {
+  Spit(Path("good.csv"), GoodLog(50));
+  const std::string good = Path("good.csv").string();
+  for (const std::vector<std::string>& args :
+       std::vector<std::vector<std::string>>{{},
+                                             {good, "--no-such-flag"},
+                                             {good, "--format", "xml"},
+                                             {good, "--model", "cube"},
+                                             {good, "--loss", "l3"},
+                                             {good, "--columns", "1,2"},
+                                             {good, "--columns", "a,2,3"},
+                                             {good, "--field", "-5"},
+                                             {good, "--field", "abc"},
+                                             {good, "--max-heading-error", "0"},
+                                             {good, "--max-samples", "-1"},
+                                             {good, "--max-samples", "3"},
+                                             {good, good}}) {
+    const RunResult r = Run(args);
+    std::string joined;
+    for (const auto& a : args) joined += a + " ";
+    EXPECT_EQ(r.exit_code, 3) << joined << "\n" << r.err;
+    EXPECT_THAT(r.err, HasSubstr("magcal_fit: ")) << joined;
+    EXPECT_EQ(r.out, "") << joined;
+  }
+}
+
+// ---------------------------------------------------------------- README "Bad inputs"
+
+struct BadInput {
+  std::string name;                           // first column of the README row
+  std::function<void(const fs::path&)> make;  // writes the input file
+  std::vector<std::string> extra_args;        // after the input path
+};
+
+std::string Lines(int n, const std::string& line) {
+  std::string text;
+  for (int i = 0; i < n; ++i) text += line;
+  return text;
+}
+
+std::vector<BadInput> BadInputs() {
+  auto write = [](std::string text) {
+    return [text](const fs::path& p) { Spit(p, text); };
+  };
+  const std::string good = GoodLog();
+  // A good log with one line replaced by `bad` (the 5th data line, line 6 of the file).
+  auto one_bad = [good](const std::string& bad) {
+    std::string text = good;
+    std::size_t at = 0;
+    for (int i = 0; i < 5; ++i) at = text.find('\n', at) + 1;
+    const std::size_t end = text.find('\n', at);
+    return text.replace(at, end - at, bad);
+  };
+  std::vector<BadInput> cases = {
+      {"missing file", [](const fs::path&) {}, {}},
+      {"a directory", [](const fs::path& p) { fs::create_directory(p); }, {}},
+      {"empty file", write(""), {}},
+      {"only comments and blank lines", write("# nothing logged\n\n"), {}},
+      {"header only", write("mag_x,mag_y,mag_z\n"), {}},
+      {"text, no numbers", write("hello\nworld\n"), {}},
+      {"binary garbage (a PNG)",
+       write(std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDR", 16)),
+       {}},
+      {"UTF-16 file", write(std::string("\xff\xfem\0x\0,\0m\0y\0", 12)), {}},
+      {"every value NaN", write("mx,my,mz\n" + Lines(20, "nan,nan,nan\n")), {}},
+      {"only 2 fields per line", write(Lines(20, "1.5,2.5\n")), {}},
+      {"9 columns, no header", write(Lines(20, "1,2,3,4,5,6,7,8,9\n")), {}},
+      {"--columns not in header", write(good), {"--columns", "bx,by,bz"}},
+      {"one NaN line", write(one_bad("1.0,nan,2.0")), {}},
+      {"one NaN line, --strict", write(one_bad("1.0,nan,2.0")), {"--strict"}},
+      {"a 1e308 value", write(one_bad("1e308,2.0,3.0")), {}},
+      {"ragged line (2 fields)", write(one_bad("1.0,2.0")), {}},
+      {"ragged line, --strict", write(one_bad("1.0,2.0")), {"--strict"}},
+      {"2 MiB line", write(one_bad(std::string(2u << 20, '7'))), {}},
+      {"2 MiB line, --strict", write(one_bad(std::string(2u << 20, '7'))), {"--strict"}},
+      {"5 samples", write("mx,my,mz\n1,2,3\n4,5,6\n7,8,9\n1,5,9\n2,4,8\n"), {}},
+      {"static noise only",
+       [](const fs::path& p) {
+         // The sensor lay still: 200 samples of noise (sigma 0.3, fixed seed) about one
+         // field vector.
+         std::mt19937 rng(9);
+         std::normal_distribution<double> noise(0.0, 0.3);
+         std::string t = "mx,my,mz\n";
+         for (int i = 0; i < 200; ++i) {
+           t += std::to_string(10 + noise(rng)) + "," + std::to_string(20 + noise(rng)) +
+                "," + std::to_string(30 + noise(rng)) + "\n";
+         }
+         Spit(p, t);
+       },
+       {}},
+      {"identical samples", write("mx,my,mz\n" + Lines(50, "10,20,30\n")), {}},
+      {"coplanar samples (z constant)",
+       write(good.substr(0, 15) +
+             [] {
+               std::string t;
+               for (int i = 0; i < 100; ++i) {
+                 t += std::to_string(50 * std::cos(0.1 * i)) + "," +
+                      std::to_string(50 * std::sin(0.1 * i)) + ",7\n";
+               }
+               return t;
+             }()),
+       {}},
+      {"output file exists", write(good), {"-o", "EXISTING"}},
+  };
+  return cases;
+}
+
+std::string TableRow(const std::string& a, const std::string& b, const std::string& c) {
+  auto escape = [](std::string s) {
+    std::string out;
+    for (char ch : s) out += ch == '|' ? std::string("\\|") : std::string(1, ch);
+    return out;
+  };
+  return "| " + escape(a) + " | " + b + " | " + escape(c) + " |";
+}
+
+TEST_F(MagcalFitTest, ReadmeBadInputsTableIsTrue) {
+  std::vector<std::string> generated = {
+      TableRow("input", "exit", "message on stderr (FILE is the input path)"),
+      "|---|---|---|"};
+  for (const BadInput& c : BadInputs()) {
+    const fs::path input = Path("input.csv");
+    fs::remove_all(input);
+    c.make(input);
+    const fs::path existing = Path("existing.json");
+    Spit(existing, "{}");
+    std::vector<std::string> args = {input.string()};
+    for (std::string a : c.extra_args)
+      args.push_back(a == "EXISTING" ? existing.string() : a);
+    const RunResult r = Run(args);
+    std::string first = r.err.substr(0, r.err.find('\n'));
+    for (const auto& [from, to] : {std::pair{input.string(), std::string("FILE")},
+                                   std::pair{existing.string(), std::string("OUT")}}) {
+      for (std::size_t at; (at = first.find(from)) != std::string::npos;) {
+        first.replace(at, from.size(), to);
+      }
+    }
+    generated.push_back(TableRow(c.name, std::to_string(r.exit_code), "`" + first + "`"));
+  }
+  std::string expected;
+  for (const auto& row : generated) expected += row + "\n";
+
+  // The table in README.md: the lines starting with '|' in the "## Bad inputs" section.
+  const std::string readme = Slurp(fs::path(MAGCAL_SOURCE_DIR) / "README.md");
+  const std::size_t section = readme.find("\n## Bad inputs\n");
+  ASSERT_NE(section, std::string::npos) << "README.md has no '## Bad inputs' section";
+  const std::size_t next = readme.find("\n## ", section + 1);
+  std::istringstream body(readme.substr(section, next - section));
+  std::string line, table;
+  while (std::getline(body, line)) {
+    if (!line.empty() && line[0] == '|') table += line + "\n";
+  }
+  EXPECT_EQ(table, expected)
+      << "README.md's Bad inputs table is out of date; the table magcal_fit gives now:\n"
+      << expected;
+}
+
+}  // namespace
+}  // namespace magcal

@@ -1,0 +1,22 @@
+/* Compiles in the calibration header: MAGCAL_FIRMWARE_CALIBRATION_HEADER names a file
+ * written by `magcal_fit --format c-header` (set by the CMake option
+ * MAGCAL_FIRMWARE_CALIBRATION), else the committed example is used. */
+#include "calibration.h"
+
+#ifdef MAGCAL_FIRMWARE_CALIBRATION_HEADER
+#include MAGCAL_FIRMWARE_CALIBRATION_HEADER
+#else
+#include "calibration_example.h"
+#endif
+
+#if !defined(MAGCAL_CAL_OFFSET) || !defined(MAGCAL_CAL_SOFT_IRON) || \
+    !defined(MAGCAL_CAL_FIELD_STRENGTH)
+#error \
+    "calibration header must define MAGCAL_CAL_OFFSET, MAGCAL_CAL_SOFT_IRON and MAGCAL_CAL_FIELD_STRENGTH"
+#endif
+
+const FirmwareCalibration kCompiledCalibration = {
+    MAGCAL_CAL_OFFSET,
+    MAGCAL_CAL_SOFT_IRON,
+    MAGCAL_CAL_FIELD_STRENGTH,
+};

@@ -1,0 +1,361 @@
+#include "streamer.h"
+
+#include <string.h>
+
+const StreamerSettings kDefaultStreamerSettings = {
+    10,                                /* sample_period_ms */
+    50,                                /* data_ready_timeout_ms */
+    3,                                 /* max_read_failures */
+    1000,                              /* retry_period_ms */
+    1,                                 /* framed */
+    0,                                 /* calibrated */
+    {MPU9250_ADDRESS_AD0_LOW, 100, 1}, /* sensor: kDefaultMpu9250Settings */
+};
+
+/* Times wrap after 49 days; compare by signed difference. */
+static int time_reached(uint32_t now_ms, uint32_t due_ms) {
+  return (int32_t)(now_ms - due_ms) >= 0;
+}
+
+/* A bounded text builder for device messages (sample lines use protocol.h). */
+typedef struct {
+  char* data;
+  size_t capacity; /* bytes, including the NUL */
+  size_t length;
+} Text;
+
+static void text_append(Text* text, const char* s) {
+  while (*s != '\0' && text->length + 1 < text->capacity)
+    text->data[text->length++] = *s++;
+  text->data[text->length] = '\0';
+}
+
+static void text_append_u32(Text* text, uint32_t value) {
+  char digits[10];
+  int count = 0;
+  do {
+    digits[count++] = (char)('0' + value % 10u);
+    value /= 10u;
+  } while (value != 0u);
+  char reversed[11];
+  for (int i = 0; i < count; ++i) reversed[i] = digits[count - 1 - i];
+  reversed[count] = '\0';
+  text_append(text, reversed);
+}
+
+static void text_append_hex8(Text* text, uint8_t value) {
+  static const char kHex[] = "0123456789ABCDEF";
+  const char s[5] = {'0', 'x', kHex[value >> 4], kHex[value & 0x0F], '\0'};
+  text_append(text, s);
+}
+
+/* Starts a message in the pending slot; finish it with message_end(). */
+static Text message_begin(Streamer* streamer, const char* prefix) {
+  Text text = {streamer->pending, MAGCAL_PROTOCOL_MAX_LINE + 1, 0};
+  text.data[0] = '\0';
+  text_append(&text, prefix);
+  return text;
+}
+
+static void message_end(Streamer* streamer, Text* text) {
+  /* The line limit excludes the terminator; the slot has room for "\r\n\0". */
+  streamer->pending[text->length++] = '\r';
+  streamer->pending[text->length++] = '\n';
+  streamer->pending[text->length] = '\0';
+  streamer->pending_length = text->length;
+}
+
+static size_t take_pending(Streamer* streamer, char* line, size_t capacity) {
+  const size_t length = streamer->pending_length;
+  streamer->pending_length = 0;
+  if (length + 1 > capacity) return 0;
+  memcpy(line, streamer->pending, length + 1);
+  return length;
+}
+
+void streamer_init(Streamer* streamer, const I2cBus* bus,
+                   const FirmwareCalibration* calibration,
+                   const StreamerSettings* settings, uint32_t now_ms) {
+  memset(streamer, 0, sizeof *streamer);
+  streamer->settings = *settings;
+  streamer->bus = bus;
+  streamer->calibration = calibration;
+  if (calibration == NULL) streamer->settings.calibrated = 0;
+  streamer->next_attempt_ms = now_ms;
+  streamer->last_status = MPU9250_OK;
+}
+
+static StreamerError error_for(Mpu9250Status status) {
+  switch (status) {
+    case MPU9250_IMU_NOT_RESPONDING:
+      return STREAMER_ERROR_IMU_MISSING;
+    case MPU9250_IMU_WRONG_ID:
+      return STREAMER_ERROR_IMU_WRONG_ID;
+    case MPU9250_MAG_NOT_RESPONDING:
+      return STREAMER_ERROR_MAG_MISSING;
+    case MPU9250_MAG_WRONG_ID:
+    case MPU9250_MAG_MODE_FAILED:
+      return STREAMER_ERROR_MAG_WRONG_ID;
+    default:
+      return STREAMER_ERROR_MAG_STOPPED;
+  }
+}
+
+/* "# error: <what failed>; <what to check>; retry N" */
+static void report_bring_up_failure(Streamer* streamer, Mpu9250Status status) {
+  const Mpu9250* device = &streamer->device;
+  Text text = message_begin(streamer, "# error: ");
+  switch (status) {
+    case MPU9250_IMU_NOT_RESPONDING:
+      text_append(&text, "MPU-9250 not answering at ");
+      text_append_hex8(&text, streamer->settings.sensor.imu_address);
+      text_append(&text, " (");
+      text_append(&text, i2c_status_name(device->bus_status));
+      text_append(&text, "); check power, SDA p28, SCL p27, pull-ups");
+      break;
+    case MPU9250_IMU_WRONG_ID:
+      text_append(&text, "MPU-9250 WHO_AM_I is ");
+      text_append_hex8(&text, device->who_am_i);
+      text_append(&text, ", expected 0x71 or 0x73; not an MPU-9250?");
+      break;
+    case MPU9250_MAG_NOT_RESPONDING:
+      text_append(&text, "AK8963 not answering at 0x0C after BYPASS_EN (");
+      text_append(&text, i2c_status_name(device->bus_status));
+      text_append(&text, ")");
+      break;
+    case MPU9250_MAG_WRONG_ID:
+      text_append(&text, "AK8963 WIA is ");
+      text_append_hex8(&text, device->wia);
+      text_append(&text, ", expected 0x48; an MPU-6500 has no magnetometer");
+      break;
+    case MPU9250_MAG_MODE_FAILED:
+      text_append(&text, "AK8963 CNTL1 reads ");
+      text_append_hex8(&text, device->cntl1);
+      text_append(&text, " after writing 0x16");
+      break;
+    default:
+      text_append(&text, mpu9250_status_name(status));
+      break;
+  }
+  text_append(&text, "; retry ");
+  text_append_u32(&text, streamer->counters.attempts);
+  message_end(streamer, &text);
+}
+
+static void report_started(Streamer* streamer) {
+  const Mpu9250* device = &streamer->device;
+  Text text = message_begin(streamer, "# magcal firmware: MPU-9250 WHO_AM_I ");
+  text_append_hex8(&text, device->who_am_i);
+  text_append(&text, ", AK8963 ASA ");
+  for (int axis = 0; axis < 3; ++axis) {
+    if (axis > 0) text_append(&text, " ");
+    text_append_u32(&text, device->asa[axis]);
+  }
+  text_append(&text, "; ");
+  text_append_u32(&text, 1000u / streamer->settings.sample_period_ms);
+  text_append(&text, " Hz, ");
+  text_append(&text, streamer->settings.framed ? "framed" : "plain");
+  text_append(&text, streamer->settings.calibrated ? ", calibrated uT" : ", raw uT");
+  message_end(streamer, &text);
+}
+
+static void try_bring_up(Streamer* streamer, uint32_t now_ms) {
+  const I2cBus* bus = streamer->bus;
+  if (streamer->counters.attempts > 0) {
+    /* A failed attempt may have left a slave holding SDA low mid-byte. */
+    bus->recover(bus->context);
+    ++streamer->counters.recoveries;
+  }
+  ++streamer->counters.attempts;
+  const Mpu9250Status status =
+      mpu9250_init(&streamer->device, bus, &streamer->settings.sensor);
+  streamer->last_status = status;
+  if (status == MPU9250_OK) {
+    streamer->running = 1;
+    streamer->error = STREAMER_ERROR_NONE;
+    streamer->read_failures_in_row = 0;
+    streamer->polled = 0;
+    streamer->waiting_for_data = 0;
+    /* now_ms predates the blocking bring-up; sample() re-phases on its first poll. */
+    streamer->next_sample_ms = now_ms + streamer->settings.sample_period_ms;
+    report_started(streamer);
+  } else {
+    streamer->error = error_for(status);
+    streamer->next_attempt_ms = now_ms + streamer->settings.retry_period_ms;
+    report_bring_up_failure(streamer, status);
+  }
+}
+
+static void declare_stopped(Streamer* streamer, uint32_t now_ms, const char* why) {
+  streamer->running = 0;
+  streamer->error = STREAMER_ERROR_MAG_STOPPED;
+  streamer->next_attempt_ms = now_ms;
+  Text text = message_begin(streamer, "# error: AK8963 ");
+  text_append(&text, why);
+  text_append(&text, "; recovering the bus and restarting");
+  message_end(streamer, &text);
+}
+
+static size_t format_sample(Streamer* streamer, const float field_uT[3], char* line,
+                            size_t capacity) {
+  float out[3] = {field_uT[0], field_uT[1], field_uT[2]};
+  if (streamer->settings.calibrated && streamer->calibration != NULL) {
+    calibration_apply(streamer->calibration, field_uT, out);
+  }
+  size_t length;
+  if (streamer->settings.framed) {
+    length = magcal_protocol_format_framed(line, capacity, streamer->seq, out[0], out[1],
+                                           out[2]);
+  } else {
+    length = magcal_protocol_format_plain(line, capacity, out[0], out[1], out[2]);
+  }
+  if (length == 0) {
+    ++streamer->counters.not_formatted;
+    return 0;
+  }
+  ++streamer->seq;
+  ++streamer->counters.samples;
+  return length;
+}
+
+/* One poll of a due sample. Returns a line length (sample or message) or 0. */
+static size_t sample(Streamer* streamer, uint32_t now_ms, char* line, size_t capacity) {
+  const StreamerSettings* settings = &streamer->settings;
+  if (!time_reached(now_ms, streamer->next_sample_ms)) return 0;
+  if (streamer->polled && streamer->last_poll_ms == now_ms) return 0;
+  if (!streamer->waiting_for_data &&
+      time_reached(now_ms, streamer->next_sample_ms + settings->sample_period_ms)) {
+    /* More than a period late on the first poll (after a blocking bring-up, whose start
+     * time the schedule was set from): the wait for DRDY starts now. */
+    streamer->next_sample_ms = now_ms;
+  }
+  streamer->polled = 1;
+  streamer->last_poll_ms = now_ms;
+
+  Mpu9250Sample reading;
+  const Mpu9250Status status =
+      mpu9250_read_magnetometer(&streamer->device, streamer->bus, &reading);
+  streamer->last_status = status;
+  if (status == MPU9250_BUS_FAILED) {
+    ++streamer->counters.read_failures;
+    if (++streamer->read_failures_in_row >= settings->max_read_failures) {
+      declare_stopped(streamer, now_ms, "reads keep failing on the bus");
+      return take_pending(streamer, line, capacity);
+    }
+    return 0;
+  }
+  streamer->read_failures_in_row = 0;
+  if (status == MPU9250_NOT_READY) {
+    streamer->waiting_for_data = 1;
+    if (time_reached(now_ms,
+                     streamer->next_sample_ms + settings->data_ready_timeout_ms)) {
+      declare_stopped(streamer, now_ms, "gives no new sample (ST1.DRDY stays clear)");
+      return take_pending(streamer, line, capacity);
+    }
+    return 0;
+  }
+
+  streamer->waiting_for_data = 0;
+  /* A sample was consumed: schedule the next on the 100 Hz grid, or re-phase when more
+   * than a period behind (after a bring-up or a long stall). */
+  streamer->next_sample_ms += settings->sample_period_ms;
+  if (time_reached(now_ms, streamer->next_sample_ms)) {
+    streamer->next_sample_ms = now_ms + settings->sample_period_ms;
+  }
+  if (reading.st1 & AK8963_ST1_DOR) ++streamer->counters.overruns;
+
+  if (status == MPU9250_OVERFLOW) {
+    ++streamer->counters.overflows;
+    if (!time_reached(now_ms, streamer->next_overflow_report_ms) &&
+        streamer->counters.overflows > 1) {
+      return 0;
+    }
+    streamer->next_overflow_report_ms = now_ms + settings->retry_period_ms;
+    Text text = message_begin(streamer,
+                              "# warning: magnetic overflow (|x|+|y|+|z| >= 4912 uT), ");
+    text_append_u32(&text, streamer->counters.overflows);
+    text_append(&text, " samples dropped; move away from magnets");
+    message_end(streamer, &text);
+    return take_pending(streamer, line, capacity);
+  }
+  return format_sample(streamer, reading.field_uT, line, capacity);
+}
+
+size_t streamer_step(Streamer* streamer, uint32_t now_ms, char* line, size_t capacity) {
+  if (streamer->pending_length > 0) return take_pending(streamer, line, capacity);
+  if (!streamer->running) {
+    if (!time_reached(now_ms, streamer->next_attempt_ms)) return 0;
+    try_bring_up(streamer, now_ms);
+    return take_pending(streamer, line, capacity);
+  }
+  return sample(streamer, now_ms, line, capacity);
+}
+
+static void report_status(Streamer* streamer) {
+  const StreamerCounters* counters = &streamer->counters;
+  Text text = message_begin(streamer, "# status: ");
+  text_append(&text, streamer->running ? "streaming" : "sensor down");
+  text_append(&text, streamer->settings.framed ? ", framed" : ", plain");
+  text_append(&text, streamer->settings.calibrated ? ", calibrated" : ", raw");
+  text_append(&text, "; samples ");
+  text_append_u32(&text, counters->samples);
+  text_append(&text, ", overflows ");
+  text_append_u32(&text, counters->overflows);
+  text_append(&text, ", overruns ");
+  text_append_u32(&text, counters->overruns);
+  text_append(&text, ", read failures ");
+  text_append_u32(&text, counters->read_failures);
+  text_append(&text, ", bring-ups ");
+  text_append_u32(&text, counters->attempts);
+  message_end(streamer, &text);
+}
+
+void streamer_command(Streamer* streamer, char command) {
+  Text text;
+  switch (command) {
+    case 'c':
+      if (streamer->calibration == NULL) {
+        text = message_begin(streamer, "# no calibration compiled in");
+      } else {
+        streamer->settings.calibrated = !streamer->settings.calibrated;
+        text = message_begin(streamer, streamer->settings.calibrated
+                                           ? "# calibrated output on: h = W (m - b)"
+                                           : "# calibrated output off: raw uT");
+      }
+      break;
+    case 'f':
+      streamer->settings.framed = !streamer->settings.framed;
+      text = message_begin(streamer, streamer->settings.framed
+                                         ? "# framed lines: $MAG,seq,x,y,z*HH"
+                                         : "# plain lines: x,y,z");
+      break;
+    case 'r':
+      streamer->running = 0;
+      streamer->next_attempt_ms = streamer->last_poll_ms;
+      text = message_begin(streamer, "# restarting the sensor");
+      break;
+    case '?':
+      report_status(streamer);
+      return;
+    case '\r':
+    case '\n':
+    case ' ':
+      return;
+    default:
+      text = message_begin(streamer,
+                           "# unknown command; c calibrate, f framed/plain, "
+                           "r restart, ? status");
+      break;
+  }
+  message_end(streamer, &text);
+}
+
+int streamer_led(const Streamer* streamer, uint32_t now_ms) {
+  if (streamer->running) return now_ms % 1000u < 50u;
+  const uint32_t flashes = (uint32_t)streamer->error;
+  if (flashes == 0) return 0; /* before the first attempt */
+  /* flashes x (200 ms on, 300 ms off), then 1500 ms dark. */
+  const uint32_t cycle_ms = flashes * 500u + 1500u;
+  const uint32_t t = now_ms % cycle_ms;
+  return t < flashes * 500u && t % 500u < 200u;
+}

@@ -1,0 +1,404 @@
+// The firmware main loop (bring-up, retries, sampling, errors, commands, output) against
+// the simulated MPU-9250/AK8963, with lines checked by the library's own parsers.
+#include "streamer.h"
+
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "magcal/protocol.h"
+#include "magcal/read.h"
+#include "sim_mpu9250.h"
+
+namespace magcal::firmware_test {
+namespace {
+
+// Lines carry two decimals: rounding to 0.01 uT errs by at most 0.005 uT. Float
+// arithmetic on values below 100 uT adds < 1e-4 uT. So a value read back from a line is
+// within 0.0051 uT of the double-precision truth of what the device measured, inside the
+// 0.01 uT the protocol promises.
+constexpr double kLineTolerance_uT = 0.0051;
+
+struct Line {
+  std::uint64_t t_ms;
+  std::string text;  // with its "\r\n"
+};
+
+bool StartsWith(const std::string& text, const std::string& prefix) {
+  return text.compare(0, prefix.size(), prefix) == 0;
+}
+
+magcal_line_kind Parse(const std::string& text, magcal_sample* sample) {
+  std::string body = text;
+  while (!body.empty() && (body.back() == '\n' || body.back() == '\r')) body.pop_back();
+  return magcal_protocol_parse(body.data(), body.size(), sample);
+}
+
+bool IsSample(const Line& line) {
+  magcal_sample sample;
+  return Parse(line.text, &sample) == MAGCAL_LINE_SAMPLE;
+}
+
+class Harness {
+ public:
+  explicit Harness(const StreamerSettings& settings = kDefaultStreamerSettings,
+                   const FirmwareCalibration* calibration = &kCompiledCalibration) {
+    streamer_init(&streamer, sim.bus(), calibration, &settings,
+                  static_cast<std::uint32_t>(sim.now_ms()));
+  }
+
+  // Steps the streamer once per simulated ms for `duration_ms`, collecting its lines.
+  std::vector<Line> Run(std::uint64_t duration_ms) {
+    std::vector<Line> lines;
+    const std::uint64_t end = sim.now_ms() + duration_ms;
+    char buffer[STREAMER_LINE_CAPACITY];
+    while (sim.now_ms() < end) {
+      // A step writes at most one line; a few per ms is plenty (message + sample).
+      for (int i = 0; i < 4; ++i) {
+        const std::uint64_t t = sim.now_ms();
+        const std::size_t length = streamer_step(&streamer, static_cast<std::uint32_t>(t),
+                                                 buffer, sizeof buffer);
+        if (length == 0) break;
+        EXPECT_EQ(std::string(buffer).size(), length);
+        EXPECT_LE(length, static_cast<std::size_t>(MAGCAL_PROTOCOL_MAX_LINE) + 2);
+        lines.push_back({t, std::string(buffer, length)});
+      }
+      sim.advance_ms(1);
+    }
+    return lines;
+  }
+
+  // What the device measures for the sim's field: whole counts from the AK8963, adjusted
+  // and scaled by the datasheet formula in double. Call after bring-up (16-bit mode).
+  std::array<double, 3> MeasuredField_uT() const {
+    EXPECT_EQ(sim.cntl1(), 0x16) << "the sensor is not in 16-bit continuous mode 2";
+    const auto counts = sim.expected_counts();
+    std::array<double, 3> field{};
+    for (int axis = 0; axis < 3; ++axis) {
+      field[axis] = counts[axis] * ((sim.asa[axis] - 128.0) / 256.0 + 1.0) * 0.15;
+    }
+    return field;
+  }
+
+  SimMpu9250 sim;
+  Streamer streamer;
+};
+
+std::vector<Line> SampleLines(const std::vector<Line>& lines) {
+  std::vector<Line> samples;
+  for (const Line& line : lines) {
+    if (IsSample(line)) samples.push_back(line);
+  }
+  return samples;
+}
+
+std::vector<Line> WithPrefix(const std::vector<Line>& lines, const std::string& prefix) {
+  std::vector<Line> found;
+  for (const Line& line : lines) {
+    if (StartsWith(line.text, prefix)) found.push_back(line);
+  }
+  return found;
+}
+
+void ExpectSampleNear(const std::string& text, const std::array<double, 3>& expected_uT) {
+  magcal_sample sample;
+  ASSERT_EQ(Parse(text, &sample), MAGCAL_LINE_SAMPLE) << text;
+  EXPECT_NEAR(sample.x, expected_uT[0], kLineTolerance_uT) << text;
+  EXPECT_NEAR(sample.y, expected_uT[1], kLineTolerance_uT) << text;
+  EXPECT_NEAR(sample.z, expected_uT[2], kLineTolerance_uT) << text;
+}
+
+TEST(StreamerTest, AnnouncesTheSensorThenStreamsAt100Hz) {
+  Harness h;
+  const std::vector<Line> lines = h.Run(11000);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.front().text,
+            "# magcal firmware: MPU-9250 WHO_AM_I 0x71, AK8963 ASA 176 177 165; 100 Hz, "
+            "framed, raw uT\r\n");
+  std::vector<Line> steady;
+  for (const Line& line : SampleLines(lines)) {
+    if (line.t_ms >= 1000 && line.t_ms < 11000) steady.push_back(line);
+  }
+  // 10 s at 100 Hz. The sample clock and the AK8963's own 10 ms grid run at the same rate
+  // here, so there is no slip: exactly 1000, give or take the window edge.
+  EXPECT_NEAR(static_cast<double>(steady.size()), 1000.0, 1.0);
+  EXPECT_EQ(h.streamer.counters.overruns, 0u);
+  EXPECT_EQ(WithPrefix(lines, "# error").size(), 0u);
+}
+
+TEST(StreamerTest, FramedLinesCountUpAndCarryTheMeasuredField) {
+  Harness h;
+  const std::vector<Line> samples = SampleLines(h.Run(2000));
+  ASSERT_GT(samples.size(), 150u);
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    magcal_sample sample;
+    ASSERT_EQ(Parse(samples[i].text, &sample), MAGCAL_LINE_SAMPLE);
+    EXPECT_EQ(sample.has_seq, 1);
+    EXPECT_EQ(sample.seq, i);
+    ExpectSampleNear(samples[i].text, h.MeasuredField_uT());
+  }
+}
+
+TEST(StreamerTest, PlainLinesReadBackByTheLibraryReaderWithin0_01uT) {
+  StreamerSettings settings = kDefaultStreamerSettings;
+  settings.framed = 0;
+  Harness h(settings);
+  h.sim.field_uT = {-31.337, 12.004, -47.125};
+  std::ostringstream log;
+  log << "MagX,MagY,MagZ\n";  // the thesis's header
+  std::size_t count = 0;
+  for (const Line& line : h.Run(1000)) {
+    if (!IsSample(line)) continue;
+    log << line.text;
+    ++count;
+  }
+  ASSERT_GT(count, 50u);
+  std::istringstream input(log.str());
+  Samples samples;
+  const ReadReport report = read_samples(input, ReadOptions{}, &samples);
+  ASSERT_TRUE(report.ok()) << report.message;
+  ASSERT_EQ(samples.size(), static_cast<std::int64_t>(count));
+  const auto expected = h.MeasuredField_uT();
+  for (std::int64_t i = 0; i < samples.size(); ++i) {
+    for (int axis = 0; axis < 3; ++axis) {
+      EXPECT_NEAR(samples.raw(axis, i), expected[axis], kLineTolerance_uT);
+    }
+  }
+}
+
+TEST(StreamerTest, MissingImuGivesPeriodicErrorsBlinkCodeAndRecovers) {
+  Harness h;
+  h.sim.imu_present = false;
+  const std::vector<Line> lines = h.Run(3500);
+  const std::vector<Line> errors = WithPrefix(lines, "# error: ");
+  ASSERT_EQ(errors.size(), 4u);  // t = 0, 1000, 2000, 3000 ms: retry_period_ms apart
+  for (std::size_t i = 0; i < errors.size(); ++i) {
+    EXPECT_EQ(errors[i].t_ms, 1000 * i);
+    EXPECT_TRUE(StartsWith(errors[i].text,
+                           "# error: MPU-9250 not answering at 0x68 (no ACK from the "
+                           "address); check power, SDA p28, SCL p27, pull-ups; retry "))
+        << errors[i].text;
+  }
+  EXPECT_TRUE(SampleLines(lines).empty());
+  EXPECT_EQ(h.streamer.error, STREAMER_ERROR_IMU_MISSING);
+  EXPECT_EQ(h.sim.recover_calls, 3);  // before each retry
+
+  h.sim.imu_present = true;
+  const std::vector<Line> later = h.Run(1500);
+  EXPECT_EQ(WithPrefix(later, "# magcal firmware:").size(), 1u);
+  EXPECT_GT(SampleLines(later).size(), 40u);
+  EXPECT_EQ(h.streamer.error, STREAMER_ERROR_NONE);
+}
+
+// Counts LED flashes (off->on edges) over one blink cycle starting at the cycle's start.
+int FlashesPerCycle(const Streamer& streamer, int flashes_expected) {
+  const std::uint32_t cycle_ms =
+      static_cast<std::uint32_t>(flashes_expected) * 500u + 1500u;
+  const std::uint32_t start = 100u * cycle_ms;
+  int flashes = 0;
+  int previous = 0;
+  for (std::uint32_t t = start; t < start + cycle_ms; ++t) {
+    const int on = streamer_led(&streamer, t);
+    if (on && !previous) ++flashes;
+    previous = on;
+  }
+  return flashes;
+}
+
+TEST(StreamerTest, WrongIdsAndMissingMagnetometerNameTheProblem) {
+  struct Case {
+    const char* name;
+    void (*setup)(SimMpu9250&);
+    const char* message;
+    StreamerError error;
+  };
+  const Case cases[] = {
+      {"MPU-6050", [](SimMpu9250& s) { s.who_am_i = 0x68; },
+       "# error: MPU-9250 WHO_AM_I is 0x68, expected 0x71 or 0x73; not an MPU-9250?; "
+       "retry 1\r\n",
+       STREAMER_ERROR_IMU_WRONG_ID},
+      {"no AK8963", [](SimMpu9250& s) { s.mag_present = false; },
+       "# error: AK8963 not answering at 0x0C after BYPASS_EN (no ACK from the address); "
+       "retry 1\r\n",
+       STREAMER_ERROR_MAG_MISSING},
+      {"wrong WIA", [](SimMpu9250& s) { s.wia = 0x00; },
+       "# error: AK8963 WIA is 0x00, expected 0x48; an MPU-6500 has no magnetometer; "
+       "retry 1\r\n",
+       STREAMER_ERROR_MAG_WRONG_ID},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    Harness h;
+    c.setup(h.sim);
+    const std::vector<Line> lines = h.Run(500);
+    ASSERT_EQ(lines.size(), 1u);
+    EXPECT_EQ(lines[0].text, c.message);
+    EXPECT_EQ(h.streamer.error, c.error);
+    EXPECT_EQ(FlashesPerCycle(h.streamer, c.error), static_cast<int>(c.error));
+  }
+}
+
+TEST(StreamerTest, StuckBusAtBootIsRecoveredWithNineClocksAndStop) {
+  Harness h;
+  h.sim.stuck = true;
+  const std::vector<Line> lines = h.Run(1500);
+  const std::vector<Line> errors = WithPrefix(lines, "# error: ");
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_NE(errors[0].text.find("bus timeout"), std::string::npos) << errors[0].text;
+  EXPECT_EQ(h.sim.recover_calls, 1);
+  EXPECT_EQ(WithPrefix(lines, "# magcal firmware:").size(), 1u);
+  EXPECT_GT(SampleLines(lines).size(), 30u);
+}
+
+TEST(StreamerTest, BusStuckWhileStreamingRestartsAfterThreeFailures) {
+  Harness h;
+  ASSERT_FALSE(SampleLines(h.Run(500)).empty());
+  h.sim.stuck = true;
+  const std::vector<Line> lines = h.Run(1000);
+  const std::vector<Line> errors =
+      WithPrefix(lines, "# error: AK8963 reads keep failing");
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(h.streamer.counters.read_failures,
+            kDefaultStreamerSettings.max_read_failures);
+  EXPECT_EQ(h.sim.recover_calls, 1);
+  EXPECT_EQ(WithPrefix(lines, "# magcal firmware:").size(), 1u);
+  // At most 100 ms lost: three polls, the restart (~105 ms), then the stream resumes.
+  EXPECT_GT(SampleLines(lines).size(), 85u);
+}
+
+TEST(StreamerTest, OverflowDropsSamplesCountsThemAndWarnsOncePerSecond) {
+  Harness h;
+  ASSERT_FALSE(SampleLines(h.Run(500)).empty());
+  h.sim.field_uT = {4000.0, 600.0, 400.0};  // 5000 uT >= 4912: HOFL
+  const std::vector<Line> lines = h.Run(2000);
+  EXPECT_TRUE(SampleLines(lines).empty());
+  const std::vector<Line> warnings = WithPrefix(lines, "# warning: magnetic overflow");
+  ASSERT_EQ(warnings.size(), 2u);  // retry_period_ms apart
+  EXPECT_EQ(warnings[1].t_ms - warnings[0].t_ms, 1000u);
+  // One sample per 10 ms for 2 s, the edge sample either way.
+  EXPECT_NEAR(static_cast<double>(h.streamer.counters.overflows), 200.0, 1.0);
+
+  h.sim.field_uT = {10.0, 20.0, 30.0};
+  EXPECT_NEAR(static_cast<double>(SampleLines(h.Run(1000)).size()), 100.0, 1.0);
+}
+
+TEST(StreamerTest, SilentMagnetometerIsRestarted) {
+  Harness h;
+  ASSERT_FALSE(SampleLines(h.Run(500)).empty());
+  h.sim.mag_frozen = true;
+  std::vector<Line> lines = h.Run(100);
+  const std::vector<Line> errors =
+      WithPrefix(lines, "# error: AK8963 gives no new sample (ST1.DRDY stays clear)");
+  ASSERT_EQ(errors.size(), 1u);
+  h.sim.mag_frozen = false;
+  lines = h.Run(1000);
+  EXPECT_GT(SampleLines(lines).size(), 80u);
+}
+
+TEST(StreamerTest, CalibratedOutputAppliesTheModel) {
+  FirmwareCalibration calibration = {
+      {21.5f, -30.25f, 12.0f},
+      {{1.1f, 0.05f, -0.02f}, {0.05f, 0.9f, 0.03f}, {-0.02f, 0.03f, 1.0f}},
+      45.0f};
+  StreamerSettings settings = kDefaultStreamerSettings;
+  settings.calibrated = 1;
+  Harness h(settings, &calibration);
+  const std::vector<Line> lines = h.Run(500);
+  const auto m = h.MeasuredField_uT();  // after bring-up: 16-bit mode
+  std::array<double, 3> expected{};
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 3; ++col) {
+      expected[row] +=
+          calibration.soft_iron[row][col] * (m[col] - calibration.offset[col]);
+    }
+  }
+  EXPECT_NE(lines.front().text.find("calibrated uT"), std::string::npos);
+  const std::vector<Line> samples = SampleLines(lines);
+  ASSERT_FALSE(samples.empty());
+  for (const Line& line : samples) ExpectSampleNear(line.text, expected);
+
+  // 'c' switches back to raw.
+  streamer_command(&h.streamer, 'c');
+  const std::vector<Line> raw = h.Run(500);
+  ASSERT_FALSE(raw.empty());
+  EXPECT_EQ(raw.front().text, "# calibrated output off: raw uT\r\n");
+  const std::vector<Line> raw_samples = SampleLines(raw);
+  ASSERT_FALSE(raw_samples.empty());
+  for (const Line& line : raw_samples) ExpectSampleNear(line.text, m);
+}
+
+TEST(StreamerTest, CommandsToggleFormatAndReportStatus) {
+  Harness h;
+  ASSERT_FALSE(SampleLines(h.Run(300)).empty());
+
+  streamer_command(&h.streamer, 'f');
+  std::vector<Line> lines = h.Run(100);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.front().text, "# plain lines: x,y,z\r\n");
+  for (const Line& line : SampleLines(lines)) {
+    magcal_sample sample;
+    Parse(line.text, &sample);
+    EXPECT_EQ(sample.has_seq, 0) << line.text;
+  }
+
+  streamer_command(&h.streamer, '?');
+  lines = h.Run(1);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_TRUE(StartsWith(lines.front().text, "# status: streaming, plain, raw; samples "))
+      << lines.front().text;
+
+  streamer_command(&h.streamer, '\n');  // ignored
+  streamer_command(&h.streamer, 'x');
+  lines = h.Run(1);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_TRUE(StartsWith(lines.front().text, "# unknown command")) << lines.front().text;
+
+  streamer_command(&h.streamer, 'r');
+  lines = h.Run(300);
+  EXPECT_EQ(WithPrefix(lines, "# restarting").size(), 1u);
+  EXPECT_EQ(WithPrefix(lines, "# magcal firmware:").size(), 1u);
+  EXPECT_GT(SampleLines(lines).size(), 15u);
+}
+
+TEST(StreamerTest, NoCalibrationMeansRawOutputAndSaysSo) {
+  StreamerSettings settings = kDefaultStreamerSettings;
+  settings.calibrated = 1;
+  Harness h(settings, nullptr);
+  EXPECT_EQ(h.streamer.settings.calibrated, 0);
+  streamer_command(&h.streamer, 'c');
+  const std::vector<Line> lines = h.Run(1);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.front().text, "# no calibration compiled in\r\n");
+}
+
+TEST(StreamerTest, LedBlinksOncePerSecondWhileStreaming) {
+  Harness h;
+  h.Run(200);
+  ASSERT_TRUE(h.streamer.running);
+  int on_ms = 0;
+  for (std::uint32_t t = 5000; t < 6000; ++t) on_ms += streamer_led(&h.streamer, t);
+  EXPECT_EQ(on_ms, 50);
+}
+
+TEST(StreamerTest, EveryLineFitsTheProtocolLimit) {
+  // Worst cases: a large framed sample with a ten-digit sequence number, and the longest
+  // messages; Run() checks every line's length.
+  Harness h;
+  h.streamer.seq = 4294967290u;
+  h.sim.field_uT = {-1600.0, -1600.0, -1600.0};
+  const std::vector<Line> lines = h.Run(200);
+  EXPECT_FALSE(SampleLines(lines).empty());
+  streamer_command(&h.streamer, '?');
+  h.Run(1);
+  Harness missing;
+  missing.sim.mag_present = false;
+  EXPECT_EQ(missing.Run(10).size(), 1u);
+}
+
+}  // namespace
+}  // namespace magcal::firmware_test

@@ -77,9 +77,11 @@ sample="$MAGCAL_ROOT/examples/data/mpu9250_sample.csv"
 if [ -x "$fit" ] && [ -f "$sample" ]; then
   generated="$MAGCAL_ROOT/build/firmware-calibrated-header/calibration.h"
   mkdir -p "$(dirname "$generated")"
-  if "$fit" "$sample" --format c-header --output "$generated" >/dev/null 2>&1 ||
-     "$fit" "$sample" --format c-header > "$generated" 2>/dev/null; then
-    if grep -q MAGCAL_CAL_SOFT_IRON "$generated"; then header="$generated"; fi
+  if "$fit" "$sample" --format c-header > "$generated" 2>/dev/null &&
+     grep -q MAGCAL_CAL_SOFT_IRON "$generated"; then
+    header="$generated"
+  else
+    log "magcal_fit --format c-header not available: using the example header"
   fi
 fi
 log "calibrated build with ${header#"$MAGCAL_ROOT"/}"

@@ -12,6 +12,7 @@ endif()
 option(MAGCAL_BUILD_APPS "Build magcal_fit, magcal_log and magcal_sim" ${magcal_top_level})
 option(MAGCAL_BUILD_TESTS "Build the GoogleTest suites" ${magcal_top_level})
 option(MAGCAL_BUILD_BENCH "Build the Google Benchmark programs" ${magcal_top_level})
+option(MAGCAL_BUILD_EXAMPLES "Build examples/ahrs_heading" ${magcal_top_level})
 option(MAGCAL_BUILD_FUZZ "Build libFuzzer targets (needs clang)" OFF)
 option(MAGCAL_INSTALL "Generate the install and package rules" ${magcal_top_level})
 
@@ -31,6 +32,10 @@ add_subdirectory(src)
 if(MAGCAL_BUILD_APPS)
   find_package(CLI11 2.0 REQUIRED)
   add_subdirectory(apps)
+endif()
+
+if(MAGCAL_BUILD_EXAMPLES)
+  add_subdirectory(examples/ahrs_heading)
 endif()
 
 if(MAGCAL_BUILD_TESTS)

@@ -17,8 +17,8 @@ if(NOT BUILD_TYPE)
   set(BUILD_TYPE Release)
 endif()
 
-set(configure_args
-  -S "${CONSUMER_SOURCE_DIR}" -B "${WORK_DIR}/build" -G "${GENERATOR}"
+set(configure_common
+  -G "${GENERATOR}"
   -DCMAKE_BUILD_TYPE=${BUILD_TYPE}
   -DCMAKE_C_COMPILER=${C_COMPILER}
   -DCMAKE_CXX_COMPILER=${CXX_COMPILER}
@@ -28,14 +28,15 @@ set(configure_args
   "-DCMAKE_SHARED_LINKER_FLAGS=${SHARED_LINKER_FLAGS}"
   -DCMAKE_FIND_PACKAGE_NO_PACKAGE_REGISTRY=ON)
 if(COMPILER_LAUNCHER)
-  list(APPEND configure_args -DCMAKE_C_COMPILER_LAUNCHER=${COMPILER_LAUNCHER}
+  list(APPEND configure_common -DCMAKE_C_COMPILER_LAUNCHER=${COMPILER_LAUNCHER}
        -DCMAKE_CXX_COMPILER_LAUNCHER=${COMPILER_LAUNCHER})
 endif()
 
 file(STRINGS "${MAGCAL_BINARY_DIR}/include/magcal/version.h" version_line
      REGEX "define MAGCAL_VERSION_STRING")
 string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" magcal_version "${version_line}")
-list(APPEND configure_args -DEXPECTED_VERSION=${magcal_version})
+list(APPEND configure_common -DEXPECTED_VERSION=${magcal_version})
+set(configure_args -S "${CONSUMER_SOURCE_DIR}" -B "${WORK_DIR}/build" ${configure_common})
 
 if(MODE STREQUAL "find_package")
   set(prefix "${WORK_DIR}/prefix")
@@ -103,4 +104,19 @@ if(MODE STREQUAL "find_package")
            "${CONSUMER_SOURCE_DIR}/../main.cc" -o "${WORK_DIR}/pc_consumer" ${linker_flags}
            ${static_libs})
   run_step("run consumer built with pkg-config" "${WORK_DIR}/pc_consumer")
+endif()
+
+if(MODE STREQUAL "find_package")
+  # examples/ahrs_heading is an outside program too: standalone, against the installed tree.
+  run_step("configure examples/ahrs_heading" ${CMAKE_COMMAND} -S "${EXAMPLE_SOURCE_DIR}"
+           -B "${WORK_DIR}/example" ${configure_common}
+           "-DCMAKE_PREFIX_PATH=${prefix}")
+  run_step("build examples/ahrs_heading" ${CMAKE_COMMAND} --build "${WORK_DIR}/example"
+           --config ${BUILD_TYPE} -j 2)
+  file(MAKE_DIRECTORY "${WORK_DIR}/sim")
+  run_step("ahrs_heading --simulate" "${WORK_DIR}/example/ahrs_heading" --simulate
+           "${WORK_DIR}/sim")
+  run_step("ahrs_heading with the true calibration" "${WORK_DIR}/example/ahrs_heading"
+           "${WORK_DIR}/sim/imu_log.csv" "${WORK_DIR}/sim/truth.json" --mag-frame ak8963)
+  message(STATUS "${step_output}")
 endif()

@@ -25,6 +25,8 @@ add_library(magcal
   refine.cc
   apply.cc
   c_header.cc
+  coverage.cc
+  uncertainty.cc
   version.cc
 )
 add_library(magcal::magcal ALIAS magcal)

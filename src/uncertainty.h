@@ -5,7 +5,11 @@
 //   theta = (b_x, b_y, b_z, M_xx, M_xy, M_xz, M_yy, M_yz, M_zz).
 // The calibration is W = F M^-1 with F the field strength; b is the same.
 // The latent directions u_i (2 degrees of freedom each) are nuisance parameters and are
-// Schur-eliminated sample by sample.
+// Schur-eliminated sample by sample. docs/bound.md derives every formula here.
+//
+// Nothing here needs Ceres: the Jacobians are written by hand and
+// tests/uncertainty_test.cc checks them against automatic differentiation of the
+// latent-form residual.
 #ifndef MAGCAL_SRC_UNCERTAINTY_H_
 #define MAGCAL_SRC_UNCERTAINTY_H_
 
@@ -18,39 +22,97 @@ namespace magcal::internal {
 
 using Vector9d = Eigen::Matrix<double, 9, 1>;
 using Matrix9d = Eigen::Matrix<double, 9, 9>;
+using Vector6d = Eigen::Matrix<double, 6, 1>;
+
+// Number of points of the near-uniform (Fibonacci) direction set used to average over the
+// sphere of field directions. 2000 points: the RMS over them differs from the exact
+// sphere average by well under 0.1 % for the smooth integrands used here.
+inline constexpr int kSphereAverageDirections = 2000;
+
+// `count` unit vectors (3 x count) on a Fibonacci spiral: near-uniform on the sphere,
+// deterministic. Precondition: count >= 1.
+Eigen::Matrix3Xd fibonacci_sphere(int count);
+
+// theta <-> (b, M). The upper-triangle order is (xx, xy, xz, yy, yz, zz) throughout.
+Vector6d upper_triangle(const Eigen::Matrix3d& symmetric);
+Eigen::Matrix3d symmetric_from_upper(const Eigen::Ref<const Vector6d>& upper);
+Vector9d theta_from(const Eigen::Vector3d& offset, const Eigen::Matrix3d& shape);
+// The shape M = F W^-1 of a calibration (raw units): the ellipsoid the raw samples lie
+// on.
+Eigen::Matrix3d shape_of(const Calibration& calibration);
+// The calibration with offset b and W = F M^-1, F = field_strength when field_given,
+// else F = det(M)^(1/3) (W normalised to det(W) = 1, F the fitted radius).
+Calibration calibration_from(const Eigen::Vector3d& offset, const Eigen::Matrix3d& shape,
+                             bool field_given, double field_strength);
+
+// d(M u)/d(M_xx, M_xy, M_xz, M_yy, M_yz, M_zz): 3 x 6. The residual r = m - b - M u then
+// has J_residual_offset = -I3 and J_residual_shape = -shape_jacobian(u).
+Eigen::Matrix<double, 3, 6> shape_jacobian(const Eigen::Vector3d& direction);
 
 // Fisher information of theta per unit noise variance (i.e. J^T J after eliminating the
 // directions), for samples whose directions are `directions` (3 x N unit vectors), at
 // (offset, shape). Multiply the inverse by sigma^2 for the covariance.
+// The offset does not enter (the residual is linear in b); it is kept for symmetry with
+// the other functions. Columns that are zero or not finite are skipped. O(N), no
+// allocation per sample. Precondition: shape symmetric positive definite.
 Matrix9d information_matrix(const Eigen::Vector3d& offset, const Eigen::Matrix3d& shape,
                             const Eigen::Ref<const Eigen::Matrix3Xd>& directions);
+// The same with a non-negative weight per sample (e.g. the robust loss's weights, or 0 to
+// leave a sample out). Precondition: weights.size() == directions.cols().
+Matrix9d information_matrix(const Eigen::Vector3d& offset, const Eigen::Matrix3d& shape,
+                            const Eigen::Ref<const Eigen::Matrix3Xd>& directions,
+                            const Eigen::Ref<const Eigen::VectorXd>& weights);
 
 // Which theta entries a model leaves free (sphere: b and one common scale, etc.).
-// Returns the 9 x k basis E such that theta = theta0 + E phi.
+// Returns the 9 x k basis E such that theta = theta0 + E phi:
+//   kSphere    k = 4: b, and M scaled as a whole (at M = r I: phi_4 = delta r).
+//   kDiagonal  k = 6: b, M_xx, M_yy, M_zz.
+//   kSymmetric k = 9: the identity.
+// Precondition: model != kAuto (resolve the model first).
 Eigen::MatrixXd model_basis(Model model, const Eigen::Matrix3d& shape);
 
 // Covariance of theta = sigma^2 E (E^T I E)^-1 E^T for a model; false when the reduced
 // information is singular to within min_reciprocal_condition (then *covariance is
 // untouched and *reciprocal_condition says how close it was).
+// The reciprocal condition is that of D E^T I E D with D scaling each free parameter to
+// unit information (Jacobi scaling), so it measures the correlation between parameters,
+// not their units: lambda_min / lambda_max of the parameters' correlation-like matrix.
+// Non-finite information gives false with *reciprocal_condition = 0.
 bool theta_covariance(const Matrix9d& information, const Eigen::MatrixXd& basis,
                       double sigma, double min_reciprocal_condition, Matrix9d* covariance,
                       double* reciprocal_condition);
 
+// Q (9 x 9, rad^2 per unit theta^2) such that, to first order, the squared angle between
+// estimated and true calibrated direction averaged over field directions uniform on the
+// sphere is dtheta^T Q dtheta. Depends on the shape only. See docs/bound.md.
+Matrix9d direction_error_quadratic_form(const Eigen::Matrix3d& shape);
+
 // Predicted RMS angle, in degrees, between the estimated and true calibrated field
 // direction, averaged over field directions uniform on the sphere, to first order in
-// the parameter error with covariance `theta_covariance`.
+// the parameter error with covariance `theta_covariance`: sqrt(trace(Q Sigma)).
+// The offset does not enter to first order.
 double predicted_direction_error_deg(const Eigen::Vector3d& offset,
                                      const Eigen::Matrix3d& shape,
                                      const Matrix9d& theta_covariance);
 
 // The same angle measured between two calibrations (truth and estimate), RMS over a
 // fixed near-uniform set of directions: what the tests compare the prediction against.
+// For each direction u the raw sample is m = b + F W^-1 u (truth), and the angle is that
+// between u and estimate.apply(m). Degrees.
 double direction_error_deg(const Calibration& truth, const Calibration& estimate);
 
+// d(b, W upper 6)/d(theta) for W = F M^-1 with F fixed (field_given) or
+// F = det(M)^(1/3) (normalised): 9 x 9.
+Matrix9d calibration_jacobian(const Eigen::Matrix3d& shape, bool field_given,
+                              double field_strength);
+
 // Covariance of (b, W upper 6) as in FitSummary::covariance from that of theta, for
-// W = F M^-1 with F fixed (field given) or F = det(M)^(1/3) (normalised).
-Matrix9d calibration_covariance(const Eigen::Matrix3d& shape, const Matrix9d& theta_covariance,
-                                bool field_given, double field_strength);
+// W = F M^-1 with F fixed (field given) or F = det(M)^(1/3) (normalised): the delta
+// method, K Sigma K^T with K = calibration_jacobian(). field_strength is ignored when
+// field_given is false.
+Matrix9d calibration_covariance(const Eigen::Matrix3d& shape,
+                                const Matrix9d& theta_covariance, bool field_given,
+                                double field_strength);
 
 }  // namespace magcal::internal
 

@@ -20,6 +20,19 @@ function(magcal_add_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
 endfunction()
 
+# Test support shared by the suites: the Cramer-Rao bound and the accuracy checks
+# (support/crlb.h). List it in LIBRARIES to use it.
+add_library(magcal_test_support STATIC support/crlb.cc)
+target_link_libraries(magcal_test_support PUBLIC magcal::magcal GTest::gtest)
+target_include_directories(magcal_test_support PUBLIC ${PROJECT_SOURCE_DIR}/src
+                           ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_features(magcal_test_support PUBLIC cxx_std_17)
+
+magcal_add_test(uncertainty_test SOURCES uncertainty_test.cc
+                LIBRARIES magcal_test_support Ceres::ceres)
+magcal_add_test(coverage_test SOURCES coverage_test.cc)
+
+
 magcal_add_test(calibration_test SOURCES calibration_test.cc)
 magcal_add_test(simulate_test SOURCES simulate_test.cc)
 
@@ -50,3 +63,4 @@ if(TARGET magcal_fit)
   add_dependencies(magcal_fit_cli_test magcal_fit)
 endif()
 add_subdirectory(firmware)
+

@@ -61,5 +61,11 @@ if(TARGET magcal_fit)
     MAGCAL_FIT_PATH="$<TARGET_FILE:magcal_fit>")
   add_dependencies(magcal_fit_cli_test magcal_fit)
 endif()
+if(TARGET magcal_fit)
+  magcal_add_test(magcal_fit_exports_test SOURCES magcal_fit_exports_test.cc LABELS cli)
+  target_compile_definitions(magcal_fit_exports_test PRIVATE
+    MAGCAL_FIT_PATH="$<TARGET_FILE:magcal_fit>" MAGCAL_C_COMPILER="${CMAKE_C_COMPILER}")
+  add_dependencies(magcal_fit_exports_test magcal_fit)
+endif()
 add_subdirectory(firmware)
 

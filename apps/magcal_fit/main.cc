@@ -4,6 +4,8 @@
 //   magcal_fit data.csv -o cal.json          also write the calibration (never overwrites
 //                                            an existing file without --force)
 //   magcal_fit - --format json < data.csv    JSON on stdout, log on stdin
+//   magcal_fit data.csv --format c-header    a C header of floats for firmware
+//   magcal_fit --apply cal.json data.csv     calibrated samples as CSV on stdout
 //
 // Exit codes (README "magcal_fit"):
 //   0 fitted; 1 unreadable or malformed input; 2 the data cannot support a calibration
@@ -19,6 +21,7 @@
 #include <optional>
 #include <string>
 
+#include "exports.h"
 #include "magcal/fit.h"
 #include "magcal/read.h"
 #include "magcal/version.h"
@@ -44,6 +47,7 @@ struct Flags {
   double max_heading_error_deg = magcal::FitOptions().max_heading_error_deg;
   std::int64_t max_samples = 0;
   bool verbose = false;
+  std::string apply;  // --apply CAL.json: calibrate the input instead of fitting
 };
 
 struct Config {
@@ -155,6 +159,11 @@ int run(const Flags& flags) {
   Config config;
   std::string error;
   if (!make_config(flags, &config, &error)) return usage_error(error);
+  if (!flags.apply.empty()) {
+    if (!flags.output.empty())
+      return usage_error("--apply writes CSV on stdout: drop -o");
+    return magcal_fit::run_apply(flags.apply, flags.input, config.read);
+  }
   if (!flags.output.empty() && !flags.force) {
     std::error_code ec;
     if (std::filesystem::exists(flags.output, ec)) {
@@ -244,6 +253,9 @@ int main(int argc, char** argv) {
   app.add_option("--max-samples", flags.max_samples,
                  "Keep at most N samples, chosen to preserve coverage (0: all)");
   app.add_flag("-v,--verbose", flags.verbose, "Print the full fit and read reports");
+  app.add_option("--apply", flags.apply,
+                 "Do not fit: apply this calibration JSON to the input and write the "
+                 "calibrated samples as CSV on stdout, streaming");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <string>
 
+#include "exports.h"
 #include "magcal/json.h"
 #include "magcal/version.h"
 
@@ -84,6 +85,7 @@ const std::vector<OutputFormat>& output_formats() {
   static const std::vector<OutputFormat> kFormats = {
       {"text", "short human report (default)", write_text},
       {"json", "the calibration JSON, as -o writes it", write_json},
+      {"c-header", "a C header of floats for firmware (exports.h)", write_c_header},
   };
   return kFormats;
 }

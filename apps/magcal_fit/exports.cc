@@ -1,0 +1,47 @@
+#include "exports.h"
+
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "magcal/apply.h"
+#include "magcal/export.h"
+#include "magcal/json.h"
+
+namespace magcal_fit {
+
+std::string write_c_header(const FitResult& result) {
+  const magcal::ExportInfo info =
+      magcal::export_info(*result.summary, magcal::utc_now_iso8601());
+  std::string header, error;
+  if (!magcal::to_c_header(result.summary->calibration, info, &header, &error)) {
+    return "#error \"magcal_fit: " + error + "\"\n";
+  }
+  return header;
+}
+
+int run_apply(const std::string& calibration_path, const std::string& input,
+              const magcal::ReadOptions& read_options) {
+  magcal::Calibration calibration;
+  std::string error;
+  if (!magcal::load_calibration(calibration_path, &calibration, &error)) {
+    std::fprintf(stderr, "magcal_fit: --apply %s: %s\n", calibration_path.c_str(),
+                 error.c_str());
+    return 1;
+  }
+  std::ios::sync_with_stdio(false);
+  const magcal::ReadReport report =
+      magcal::apply_calibration(input, read_options, calibration, std::cout);
+  const std::string name = input == "-" ? "<stdin>" : input;
+  if (!report.ok()) {
+    std::fprintf(stderr, "magcal_fit: %s: %s\n", name.c_str(), report.message.c_str());
+    return 1;
+  }
+  if (!report.message.empty()) {
+    std::fprintf(stderr, "magcal_fit: %s: warning: %s\n", name.c_str(),
+                 report.message.c_str());
+  }
+  return 0;
+}
+
+}  // namespace magcal_fit

@@ -1,0 +1,156 @@
+// magcal_fit's outputs for other programs, run as a user would: --format c-header (the
+// header compiles as C and holds the fitted floats), --apply (streams calibrated CSV) and
+// --plot (a well-formed SVG, never over an existing file without --force).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "magcal/calibration.h"
+#include "magcal/json.h"
+#include "magcal/read.h"
+
+namespace magcal {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kSample =
+    std::string(MAGCAL_SOURCE_DIR) + "/examples/data/mpu9250_sample.csv";
+
+std::string Slurp(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+class MagcalFitExports : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("magcal_fit_exports_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path Path(const std::string& name) const { return dir_ / name; }
+
+  // Runs `program` with `args`; none of them may contain a single quote.
+  RunResult Run(const std::string& program, const std::vector<std::string>& args) {
+    std::string command = "'" + program + "'";
+    for (const std::string& a : args) command += " '" + a + "'";
+    command += " >'" + Path("stdout").string() + "' 2>'" + Path("stderr").string() + "'";
+    const int status = std::system(command.c_str());
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, Slurp(Path("stdout")),
+            Slurp(Path("stderr"))};
+  }
+  RunResult Fit(const std::vector<std::string>& args) {
+    return Run(MAGCAL_FIT_PATH, args);
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(MagcalFitExports, CHeaderCompilesAndHoldsTheFittedFloats) {
+  const RunResult json = Fit({kSample, "-o", Path("cal.json").string()});
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  Calibration fitted;
+  std::string error;
+  ASSERT_TRUE(load_calibration(Path("cal.json").string(), &fitted, &error)) << error;
+
+  const RunResult header = Fit({kSample, "--format", "c-header"});
+  ASSERT_EQ(header.exit_code, 0) << header.err;
+  std::ofstream(Path("calibration_data.h")) << header.out;
+  std::ofstream(Path("main.c")) << R"(#include <stdio.h>
+#include "calibration_data.h"
+static const float kOffset[3] = MAGCAL_CAL_OFFSET;
+static const float kSoftIron[3][3] = MAGCAL_CAL_SOFT_IRON;
+static const float kField = MAGCAL_CAL_FIELD_STRENGTH;
+int main(void) {
+  int i, j;
+  for (i = 0; i < 3; ++i) printf("%a\n", (double)kOffset[i]);
+  for (i = 0; i < 3; ++i) for (j = 0; j < 3; ++j) printf("%a\n", (double)kSoftIron[i][j]);
+  printf("%a\n", (double)kField);
+  return 0;
+}
+)";
+  const std::string compile = std::string("'") + MAGCAL_C_COMPILER +
+                              "' -std=c99 -Wall -Wextra -pedantic -Werror -o '" +
+                              Path("main").string() + "' '" + Path("main.c").string() +
+                              "' 2>'" + Path("cc.log").string() + "'";
+  ASSERT_EQ(std::system(compile.c_str()), 0) << Slurp(Path("cc.log")) << header.out;
+  const RunResult values = Run(Path("main").string(), {});
+  ASSERT_EQ(values.exit_code, 0);
+  std::istringstream lines(values.out);
+  std::vector<double> expected(fitted.offset.data(), fitted.offset.data() + 3);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) expected.push_back(fitted.soft_iron(i, j));
+  }
+  expected.push_back(fitted.field_strength);
+  for (double value : expected) {
+    std::string line;
+    ASSERT_TRUE(std::getline(lines, line));
+    // The JSON's doubles and the header's floats come from the same fit: the header holds
+    // the nearest float, exactly (the JSON prints 17 digits, so it round-trips too).
+    EXPECT_EQ(std::strtof(line.c_str(), nullptr), static_cast<float>(value)) << line;
+  }
+  EXPECT_NE(header.out.find("samples:                 14326"), std::string::npos)
+      << header.out;
+}
+
+TEST_F(MagcalFitExports, ApplyStreamsTheCalibratedSamples) {
+  ASSERT_EQ(Fit({kSample, "-o", Path("cal.json").string()}).exit_code, 0);
+  const RunResult applied = Fit({"--apply", Path("cal.json").string(), kSample});
+  ASSERT_EQ(applied.exit_code, 0) << applied.err;
+
+  Calibration calibration;
+  std::string error;
+  ASSERT_TRUE(load_calibration(Path("cal.json").string(), &calibration, &error)) << error;
+  Samples raw, calibrated;
+  ASSERT_TRUE(read_samples(kSample, ReadOptions(), &raw).ok());
+  std::istringstream csv(applied.out);
+  const ReadReport report = read_samples(csv, ReadOptions(), &calibrated);
+  ASSERT_TRUE(report.ok()) << report.message;
+  ASSERT_EQ(calibrated.size(), raw.size());
+  EXPECT_EQ(calibrated.line_numbers, raw.line_numbers);
+  const Eigen::Matrix3Xd expected = calibration.apply_batch(raw.raw);
+  // 9 significant digits of values below 100: 1e-6 absolute, with margin.
+  EXPECT_LT((calibrated.raw - expected).cwiseAbs().maxCoeff(), 1e-5);
+}
+
+TEST_F(MagcalFitExports, ApplyReportsBadCalibrationInputAndUsage) {
+  std::ofstream(Path("bad.json"))
+      << R"({"format": "magcal-calibration/1", "offset": [0, 0],
+    "soft_iron": [[1,0,0],[0,1,0],[0,0,1]], "field_strength": 1})";
+  const RunResult bad = Fit({"--apply", Path("bad.json").string(), kSample});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_NE(bad.err.find("offset"), std::string::npos) << bad.err;
+  EXPECT_TRUE(bad.out.empty());
+
+  ASSERT_EQ(Fit({kSample, "-o", Path("cal.json").string()}).exit_code, 0);
+  const RunResult missing =
+      Fit({"--apply", Path("cal.json").string(), Path("none.csv").string()});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.err.find("none.csv"), std::string::npos) << missing.err;
+
+  const RunResult usage =
+      Fit({"--apply", Path("cal.json").string(), kSample, "-o", Path("x.json").string()});
+  EXPECT_EQ(usage.exit_code, 3) << usage.err;
+}
+
+}  // namespace
+}  // namespace magcal

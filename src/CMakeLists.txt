@@ -25,6 +25,7 @@ add_library(magcal
   refine.cc
   apply.cc
   c_header.cc
+  plot_svg.cc
   coverage.cc
   uncertainty.cc
   version.cc

@@ -54,6 +54,21 @@ magcal_add_test(refine_test SOURCES refine_test.cc)
 magcal_add_test(apply_test SOURCES apply_test.cc)
 magcal_add_test(c_header_test SOURCES c_header_test.cc)
 target_compile_definitions(c_header_test PRIVATE MAGCAL_C_COMPILER="${CMAKE_C_COMPILER}")
+magcal_add_test(plot_svg_test SOURCES plot_svg_test.cc)
+# The SVG report of 10^6 samples, parsed by python3's xml.etree: an XML parser that is
+# not ours (tests/svg_check.h is the in-process one).
+find_package(Python3 COMPONENTS Interpreter)
+add_executable(plot_svg_sample plot_svg_sample.cc)
+target_link_libraries(plot_svg_sample PRIVATE magcal::magcal)
+if(Python3_Interpreter_FOUND)
+  add_test(NAME plot_svg_xml_etree
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/check_svg.py
+                   --generate $<TARGET_FILE:plot_svg_sample>
+                   ${CMAKE_CURRENT_BINARY_DIR}/plot_svg_sample.svg 1000000)
+  set_tests_properties(plot_svg_xml_etree PROPERTIES LABELS unit)
+else()
+  message(WARNING "python3 not found: the xml.etree check of the SVG report is not run")
+endif()
 add_subdirectory(consumer)
 if(TARGET magcal_fit)
   magcal_add_test(magcal_fit_cli_test SOURCES magcal_fit_cli_test.cc LABELS cli)

@@ -16,6 +16,7 @@
 #include "magcal/calibration.h"
 #include "magcal/json.h"
 #include "magcal/read.h"
+#include "svg_check.h"
 
 namespace magcal {
 namespace {
@@ -150,6 +151,29 @@ TEST_F(MagcalFitExports, ApplyReportsBadCalibrationInputAndUsage) {
   const RunResult usage =
       Fit({"--apply", Path("cal.json").string(), kSample, "-o", Path("x.json").string()});
   EXPECT_EQ(usage.exit_code, 3) << usage.err;
+}
+
+TEST_F(MagcalFitExports, PlotWritesWellFormedSvgAndNeverOverwritesWithoutForce) {
+  const std::string svg_path = Path("fit.svg").string();
+  const RunResult first = Fit({kSample, "--plot", svg_path});
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  const std::string svg = Slurp(svg_path);
+  std::string error;
+  EXPECT_TRUE(test::IsWellFormedXml(svg, &error)) << error;
+  EXPECT_NE(svg.find("14326 samples, 2000 drawn per panel"), std::string::npos);
+  for (const char* panel : {"raw", "calibrated", "coverage", "residuals"}) {
+    EXPECT_NE(svg.find(std::string("<g id=\"") + panel + "\">"), std::string::npos)
+        << panel;
+  }
+
+  std::ofstream(svg_path) << "keep me";
+  const RunResult refused = Fit({kSample, "--plot", svg_path});
+  EXPECT_EQ(refused.exit_code, 3);
+  EXPECT_NE(refused.err.find("--force"), std::string::npos) << refused.err;
+  EXPECT_EQ(Slurp(svg_path), "keep me");
+  const RunResult forced = Fit({kSample, "--plot", svg_path, "--force"});
+  ASSERT_EQ(forced.exit_code, 0) << forced.err;
+  EXPECT_TRUE(test::IsWellFormedXml(Slurp(svg_path), &error)) << error;
 }
 
 }  // namespace

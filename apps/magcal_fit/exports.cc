@@ -7,6 +7,7 @@
 #include "magcal/apply.h"
 #include "magcal/export.h"
 #include "magcal/json.h"
+#include "magcal/plot.h"
 
 namespace magcal_fit {
 
@@ -18,6 +19,21 @@ std::string write_c_header(const FitResult& result) {
     return "#error \"magcal_fit: " + error + "\"\n";
   }
   return header;
+}
+
+bool make_plot(const FitResult& result, std::string* svg, std::string* error) {
+  const magcal::FitSummary& summary = *result.summary;
+  magcal::PlotOptions options;
+  options.title =
+      "magcal fit: " + (result.input == "-" ? std::string("<stdin>") : result.input);
+  char subtitle[200];
+  std::snprintf(
+      subtitle, sizeof(subtitle),
+      "%s model; RMS |h| error %.3g %% -> %.3g %%; predicted heading error %.2g deg",
+      magcal::to_string(summary.model), summary.rms_before_percent,
+      summary.rms_after_percent, summary.predicted_heading_error_deg);
+  options.subtitle = subtitle;
+  return magcal::plot_svg(result.samples->raw, summary.calibration, options, svg, error);
 }
 
 int run_apply(const std::string& calibration_path, const std::string& input,

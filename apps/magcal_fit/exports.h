@@ -16,6 +16,10 @@ namespace magcal_fit {
 // built from it fails loudly instead of running with a wrong calibration.
 std::string write_c_header(const FitResult& result);
 
+// --plot: the SVG report of the fitted samples (plot.h). False, with the reason, when it
+// cannot be drawn.
+bool make_plot(const FitResult& result, std::string* svg, std::string* error);
+
 // --apply CAL.json INPUT: writes the calibrated samples of INPUT as CSV on stdout, line
 // by line. Returns magcal_fit's exit code: 0 done, 1 unreadable calibration or input
 // (stderr says which line or field and why).

@@ -6,6 +6,8 @@
 //   magcal_fit - --format json < data.csv    JSON on stdout, log on stdin
 //   magcal_fit data.csv --format c-header    a C header of floats for firmware
 //   magcal_fit --apply cal.json data.csv     calibrated samples as CSV on stdout
+//   magcal_fit data.csv --plot fit.svg       the SVG report (never overwrites without
+//   --force)
 //
 // Exit codes (README "magcal_fit"):
 //   0 fitted; 1 unreadable or malformed input; 2 the data cannot support a calibration
@@ -48,6 +50,7 @@ struct Flags {
   std::int64_t max_samples = 0;
   bool verbose = false;
   std::string apply;  // --apply CAL.json: calibrate the input instead of fitting
+  std::string plot;   // --plot FILE.svg: the SVG report
 };
 
 struct Config {
@@ -170,6 +173,12 @@ int run(const Flags& flags) {
       return usage_error(flags.output + " exists; use --force to overwrite it");
     }
   }
+  if (!flags.plot.empty() && !flags.force) {
+    std::error_code ec;
+    if (std::filesystem::exists(flags.plot, ec)) {
+      return usage_error(flags.plot + " exists; use --force to overwrite it");
+    }
+  }
 
   const std::string name = display_name(flags.input);
   magcal::Samples samples;
@@ -212,6 +221,12 @@ int run(const Flags& flags) {
     std::fprintf(stderr, "magcal_fit: %s\n", error.c_str());
     return kExitBadInput;
   }
+  std::string svg;
+  if (!flags.plot.empty() && (!magcal_fit::make_plot(result, &svg, &error) ||
+                              !write_file(flags.plot, svg, flags.force, &error))) {
+    std::fprintf(stderr, "magcal_fit: --plot: %s\n", error.c_str());
+    return kExitBadInput;
+  }
   const std::string text = config.format->write(result);
   std::fwrite(text.data(), 1, text.size(), stdout);
   return std::fflush(stdout) == 0 ? kExitFitted : kExitBadInput;
@@ -232,7 +247,7 @@ int main(int argc, char** argv) {
   app.add_option(
       "-o,--output", flags.output,
       "Write the calibration JSON here (refuses to overwrite without --force)");
-  app.add_flag("--force", flags.force, "Overwrite the -o file if it exists");
+  app.add_flag("--force", flags.force, "Overwrite the -o (and --plot) file if it exists");
   std::string formats;
   for (const auto& f : magcal_fit::output_formats()) {
     formats += std::string(formats.empty() ? "" : "; ") + f.name + ": " + f.help;
@@ -256,6 +271,9 @@ int main(int argc, char** argv) {
   app.add_option("--apply", flags.apply,
                  "Do not fit: apply this calibration JSON to the input and write the "
                  "calibrated samples as CSV on stdout, streaming");
+  app.add_option("--plot", flags.plot,
+                 "Write the SVG report here: raw samples and fitted ellipse, calibrated "
+                 "samples, coverage map (refuses to overwrite without --force)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

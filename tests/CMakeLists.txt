@@ -84,3 +84,13 @@ if(TARGET magcal_fit)
 endif()
 add_subdirectory(firmware)
 
+# examples/ahrs_heading end to end: synthetic truth, then BROAD's optical truth.
+if(TARGET ahrs_heading AND TARGET magcal_fit)
+  add_test(NAME ahrs_heading_end_to_end
+           COMMAND ${CMAKE_COMMAND} -DAHRS=$<TARGET_FILE:ahrs_heading>
+                   -DFIT=$<TARGET_FILE:magcal_fit>
+                   -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/ahrs_heading
+                   -DREAL_DATA_DIR=${MAGCAL_REAL_DATA_DIR}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/ahrs_heading_test.cmake)
+  set_tests_properties(ahrs_heading_end_to_end PROPERTIES LABELS "unit;example")
+endif()

@@ -44,6 +44,10 @@ if(MAGCAL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+if(MAGCAL_BUILD_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
+
 if(MAGCAL_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)

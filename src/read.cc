@@ -620,7 +620,11 @@ bool Reader::StartWithoutHeader(std::size_t field_count, char separator) {
   }
   layout.min_fields = std::max({layout.mag[0], layout.mag[1], layout.mag[2]}) + 1;
   // Names from an unrecognised header with the same width ("a,b,c" over 3 columns).
-  const bool names = candidate_names_.size() == field_count;
+  // (With --columns indices the layout may reach past this line's fields: check each.)
+  const bool names =
+      candidate_names_.size() == field_count &&
+      std::all_of(layout.mag.begin(), layout.mag.end(),
+                  [this](std::size_t i) { return i < candidate_names_.size(); });
   for (int a = 0; a < 3; ++a) {
     samples_.column_names[a] = names ? candidate_names_[layout.mag[a]]
                                      : "column " + std::to_string(layout.mag[a] + 1);

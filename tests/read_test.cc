@@ -164,6 +164,19 @@ TEST(ReadTest, ColumnsByNameAndIndex) {
   EXPECT_EQ(s.raw.col(0), Eigen::Vector3d(8, 7, 6));
 }
 
+// Found by fuzz_read: indices past the width of an unrecognised header read out of
+// bounds.
+TEST(ReadTest, IndicesWiderThanAnUnrecognisedHeader) {
+  Samples s;
+  ReadOptions o;
+  o.columns = {"2", "3", "4"};
+  const ReadReport r = Read("a,b,c\n1,2,3\n0,1,2,3\n", &s, o);
+  ASSERT_TRUE(r.ok()) << r.message;
+  EXPECT_EQ(s.size(), 1);
+  EXPECT_EQ(s.column_names[2], "column 4");
+  EXPECT_EQ(r.errors[0].reason, "3 fields, expected at least 4");
+}
+
 TEST(ReadTest, BadColumns) {
   Samples s;
   ReadOptions o;

@@ -49,28 +49,42 @@ static void text_append_hex8(Text* text, uint8_t value) {
   text_append(text, s);
 }
 
-/* Starts a message in the pending slot; finish it with message_end(). */
+/* Starts a message in the next pending slot (the last one is reused when all are taken);
+ * finish it with message_end(). */
 static Text message_begin(Streamer* streamer, const char* prefix) {
-  Text text = {streamer->pending, MAGCAL_PROTOCOL_MAX_LINE + 1, 0};
+  const int slot = streamer->pending_count < STREAMER_PENDING_LINES
+                       ? streamer->pending_count
+                       : STREAMER_PENDING_LINES - 1;
+  /* Room for MAGCAL_PROTOCOL_MAX_LINE characters; message_end() adds "\r\n". */
+  Text text = {streamer->pending[slot], MAGCAL_PROTOCOL_MAX_LINE + 1, 0};
   text.data[0] = '\0';
   text_append(&text, prefix);
   return text;
 }
 
 static void message_end(Streamer* streamer, Text* text) {
-  /* The line limit excludes the terminator; the slot has room for "\r\n\0". */
-  streamer->pending[text->length++] = '\r';
-  streamer->pending[text->length++] = '\n';
-  streamer->pending[text->length] = '\0';
-  streamer->pending_length = text->length;
+  const int slot = (int)(text->data - streamer->pending[0]) / STREAMER_LINE_CAPACITY;
+  text->data[text->length++] = '\r';
+  text->data[text->length++] = '\n';
+  text->data[text->length] = '\0';
+  streamer->pending_length[slot] = text->length;
+  streamer->pending_count = slot + 1;
 }
 
 static size_t take_pending(Streamer* streamer, char* line, size_t capacity) {
-  const size_t length = streamer->pending_length;
-  streamer->pending_length = 0;
-  if (length + 1 > capacity) return 0;
-  memcpy(line, streamer->pending, length + 1);
-  return length;
+  if (streamer->pending_count == 0) return 0;
+  const size_t length = streamer->pending_length[0];
+  size_t written = 0;
+  if (length + 1 <= capacity) {
+    memcpy(line, streamer->pending[0], length + 1);
+    written = length;
+  }
+  for (int i = 1; i < streamer->pending_count; ++i) {
+    memcpy(streamer->pending[i - 1], streamer->pending[i], STREAMER_LINE_CAPACITY);
+    streamer->pending_length[i - 1] = streamer->pending_length[i];
+  }
+  --streamer->pending_count;
+  return written;
 }
 
 void streamer_init(Streamer* streamer, const I2cBus* bus,
@@ -111,7 +125,7 @@ static void report_bring_up_failure(Streamer* streamer, Mpu9250Status status) {
       text_append_hex8(&text, streamer->settings.sensor.imu_address);
       text_append(&text, " (");
       text_append(&text, i2c_status_name(device->bus_status));
-      text_append(&text, "); check power, SDA p28, SCL p27, pull-ups");
+      text_append(&text, "); check power, p28/p27, pull-ups");
       break;
     case MPU9250_IMU_WRONG_ID:
       text_append(&text, "MPU-9250 WHO_AM_I is ");
@@ -282,7 +296,7 @@ static size_t sample(Streamer* streamer, uint32_t now_ms, char* line, size_t cap
 }
 
 size_t streamer_step(Streamer* streamer, uint32_t now_ms, char* line, size_t capacity) {
-  if (streamer->pending_length > 0) return take_pending(streamer, line, capacity);
+  if (streamer->pending_count > 0) return take_pending(streamer, line, capacity);
   if (!streamer->running) {
     if (!time_reached(now_ms, streamer->next_attempt_ms)) return 0;
     try_bring_up(streamer, now_ms);
@@ -299,14 +313,19 @@ static void report_status(Streamer* streamer) {
   text_append(&text, streamer->settings.calibrated ? ", calibrated" : ", raw");
   text_append(&text, "; samples ");
   text_append_u32(&text, counters->samples);
-  text_append(&text, ", overflows ");
+  text_append(&text, ", bring-ups ");
+  text_append_u32(&text, counters->attempts);
+  text_append(&text, ", bus recoveries ");
+  text_append_u32(&text, counters->recoveries);
+  message_end(streamer, &text);
+  text = message_begin(streamer, "# dropped: overflows ");
   text_append_u32(&text, counters->overflows);
   text_append(&text, ", overruns ");
   text_append_u32(&text, counters->overruns);
   text_append(&text, ", read failures ");
   text_append_u32(&text, counters->read_failures);
-  text_append(&text, ", bring-ups ");
-  text_append_u32(&text, counters->attempts);
+  text_append(&text, ", unformattable ");
+  text_append_u32(&text, counters->not_formatted);
   message_end(streamer, &text);
 }
 

@@ -30,6 +30,8 @@ extern "C" {
 
 /* Longest line streamer_step() writes, with "\r\n" and the NUL. */
 #define STREAMER_LINE_CAPACITY (MAGCAL_PROTOCOL_MAX_LINE + 3)
+/* Messages that can wait for streamer_step(). */
+#define STREAMER_PENDING_LINES 2
 
 typedef struct {
   /* ms between samples. 10: 100 Hz, the AK8963's continuous mode 2 rate. */
@@ -90,8 +92,10 @@ typedef struct {
   uint32_t next_overflow_report_ms;
   uint32_t seq; /* sequence number of the next framed line */
   StreamerCounters counters;
-  char pending[STREAMER_LINE_CAPACITY]; /* a message waiting to be sent */
-  size_t pending_length;
+  /* Messages waiting to be sent, oldest first (a status report takes two). */
+  char pending[STREAMER_PENDING_LINES][STREAMER_LINE_CAPACITY];
+  size_t pending_length[STREAMER_PENDING_LINES];
+  int pending_count;
 } Streamer;
 
 /* Starts in bring-up; the first attempt happens at the first streamer_step(). `bus` and

@@ -181,7 +181,7 @@ TEST(StreamerTest, MissingImuGivesPeriodicErrorsBlinkCodeAndRecovers) {
     EXPECT_EQ(errors[i].t_ms, 1000 * i);
     EXPECT_TRUE(StartsWith(errors[i].text,
                            "# error: MPU-9250 not answering at 0x68 (no ACK from the "
-                           "address); check power, SDA p28, SCL p27, pull-ups; retry "))
+                           "address); check power, p28/p27, pull-ups; retry "))
         << errors[i].text;
   }
   EXPECT_TRUE(SampleLines(lines).empty());
@@ -348,9 +348,11 @@ TEST(StreamerTest, CommandsToggleFormatAndReportStatus) {
 
   streamer_command(&h.streamer, '?');
   lines = h.Run(1);
-  ASSERT_FALSE(lines.empty());
-  EXPECT_TRUE(StartsWith(lines.front().text, "# status: streaming, plain, raw; samples "))
-      << lines.front().text;
+  ASSERT_GE(lines.size(), 2u);
+  EXPECT_TRUE(StartsWith(lines[0].text, "# status: streaming, plain, raw; samples "))
+      << lines[0].text;
+  EXPECT_EQ(lines[1].text,
+            "# dropped: overflows 0, overruns 0, read failures 0, unformattable 0\r\n");
 
   streamer_command(&h.streamer, '\n');  // ignored
   streamer_command(&h.streamer, 'x');
@@ -383,6 +385,31 @@ TEST(StreamerTest, LedBlinksOncePerSecondWhileStreaming) {
   int on_ms = 0;
   for (std::uint32_t t = 5000; t < 6000; ++t) on_ms += streamer_led(&h.streamer, t);
   EXPECT_EQ(on_ms, 50);
+}
+
+TEST(StreamerTest, LongestMessagesFitWhole) {
+  // Counters at their largest: every message must still end with its last number,
+  // not be cut at MAGCAL_PROTOCOL_MAX_LINE (Run() checks the limit itself).
+  constexpr std::uint32_t kMax = 4294967295u;
+  Harness h;
+  h.sim.imu_present = false;
+  h.streamer.counters.attempts = kMax - 1;
+  std::vector<Line> lines = h.Run(1);
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_NE(lines[0].text.find("; retry 4294967295\r\n"), std::string::npos)
+      << lines[0].text;
+
+  StreamerCounters& c = h.streamer.counters;
+  c.samples = c.overflows = c.overruns = c.read_failures = c.not_formatted = kMax;
+  c.attempts = c.recoveries = kMax;
+  h.streamer.settings.calibrated = 1;
+  streamer_command(&h.streamer, '?');
+  lines = h.Run(1);
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_NE(lines[0].text.find("bus recoveries 4294967295\r\n"), std::string::npos)
+      << lines[0].text;
+  EXPECT_NE(lines[1].text.find("unformattable 4294967295\r\n"), std::string::npos)
+      << lines[1].text;
 }
 
 TEST(StreamerTest, EveryLineFitsTheProtocolLimit) {

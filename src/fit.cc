@@ -63,6 +63,10 @@ constexpr double kLossScaleSigmas = 2.0;
 // A sample is reported as an outlier beyond this many sigmas: P(|z| > 4) = 6e-5, about
 // one false alarm in 14,326 clean samples, while the loss weights it at most 2 / 4 = 0.5.
 constexpr double kOutlierSigmas = 4.0;
+// Refit when the loss scale re-estimated after the robust fit differs from the one used
+// by more than this fraction: a 25 % change of a Huber scale changes the estimator's
+// efficiency by under 2 %, so smaller changes are not worth another solve.
+constexpr double kRescaleTolerance = 0.25;
 
 double median_abs(const Eigen::VectorXd& values) {
   std::vector<double> magnitudes(values.data(), values.data() + values.size());
@@ -333,33 +337,40 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
                                  100.0 * median_residual));
   }
 
-  // Loss scale: given, or kLossScaleSigmas x the noise of a first, non-robust pass.
+  // Loss scale: given, or kLossScaleSigmas x a robust (MAD) noise estimate from the
+  // orthogonal distances to the algebraic fit; re-estimated after the robust fit and,
+  // if that moved it by more than kRescaleTolerance, refitted once with the new scale.
   double loss_scale = options.loss_scale;
-  ModelFit first_pass;
-  if (options.loss != Loss::kNone && !(loss_scale > 0.0)) {
-    first_pass = fit_model(raw, start_model, start, options, Loss::kNone, 1.0);
-    if (!first_pass.ok) {
-      return failure(std::move(summary), first_pass.status, first_pass.message);
-    }
-    loss_scale = kLossScaleSigmas * kMadToSigma * median_abs(first_pass.distances);
-    if (!(loss_scale > 0.0)) {
-      // Noise-free data: any positive scale keeps the loss quadratic on every sample.
-      loss_scale = 1e-9 * std::cbrt(start.shape.determinant());
+  const bool estimate_scale = options.loss != Loss::kNone && !(loss_scale > 0.0);
+  auto scale_from = [&start](const Eigen::VectorXd& distances) {
+    const double scale = kLossScaleSigmas * kMadToSigma * median_abs(distances);
+    // Noise-free data: any positive scale keeps the loss quadratic on every sample.
+    return scale > 0.0 ? scale : 1e-9 * std::cbrt(start.shape.determinant());
+  };
+  if (estimate_scale) {
+    Eigen::VectorXd distances;
+    internal::project_all(raw, start, &distances, nullptr);
+    loss_scale = scale_from(distances);
+  }
+  std::vector<ModelFit> fits;
+  fits.push_back(fit_model(raw, start_model, start, options, options.loss, loss_scale));
+  if (estimate_scale && fits.back().ok) {
+    const double rescaled = scale_from(fits.back().distances);
+    if (std::abs(rescaled / loss_scale - 1.0) > kRescaleTolerance) {
+      loss_scale = rescaled;
+      const Ellipsoid restart = fits.back().ellipsoid;
+      fits.back() =
+          fit_model(raw, start_model, restart, options, options.loss, loss_scale);
     }
   }
   summary.loss_scale = options.loss == Loss::kNone ? 0.0 : loss_scale;
-  const Ellipsoid refined_start = first_pass.ok ? first_pass.ellipsoid : start;
-
-  std::vector<Model> candidates;
-  if (options.model == Model::kAuto) {
-    candidates = {Model::kSphere, Model::kDiagonal, Model::kSymmetric};
-  } else {
-    candidates = {options.model};
-  }
-  std::vector<ModelFit> fits;
-  for (Model model : candidates) {
-    fits.push_back(
-        fit_model(raw, model, refined_start, options, options.loss, loss_scale));
+  if (options.model == Model::kAuto && fits.back().ok) {
+    // The simpler models, started from the symmetric fit projected onto them, with the
+    // same loss scale so that their objectives (and BICs) compare.
+    const Ellipsoid symmetric = fits.back().ellipsoid;
+    for (Model model : {Model::kSphere, Model::kDiagonal}) {
+      fits.push_back(fit_model(raw, model, symmetric, options, options.loss, loss_scale));
+    }
   }
   // Model choice: the lowest BIC among the fits that worked.
   const ModelFit* chosen = nullptr;

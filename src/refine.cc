@@ -21,12 +21,12 @@ constexpr Eigen::Index kChunk = 1024;
 // Newton on the Lagrange multiplier converges quadratically from its safe side; 60 steps
 // is far more than the ~5 it takes, and bounds the work on pathological input.
 constexpr int kMaxNewtonSteps = 60;
-// Ceres tolerances. The ML estimate must be converged to well under its standard
-// deviation: near the optimum the cost excess is 0.5 delta^T H delta with H = J^T J, and
-// the cost is about 0.5 N sigma^2, so a relative cost change epsilon leaves the
-// parameters about sqrt(2 epsilon N) standard deviations away: 0.0014 for epsilon =
-// 1e-12 and N = 10^6 (Ceres' default 1e-6 would leave 0.17 at N = 14326).
-constexpr double kFunctionTolerance = 1e-12;
+// Ceres tolerances (the function tolerance is in RefineOptions). The ML estimate must be
+// converged to well under its standard deviation: near the optimum the cost excess is 0.5
+// delta^T H delta with H = J^T J, and the cost is about 0.5 N sigma^2, so a relative cost
+// excess epsilon leaves the parameters about sqrt(epsilon N) standard deviations away:
+// 0.001 for epsilon = 1e-10 and N = 14326, 0.01 for N = 10^6 (Ceres' default 1e-6 would
+// leave 0.12 at N = 14326).
 constexpr double kGradientTolerance = 1e-14;
 constexpr double kParameterTolerance = 1e-12;
 
@@ -62,15 +62,36 @@ std::unique_ptr<ceres::LossFunction> make_loss(Loss loss, double scale) {
   }
 }
 
-// Signed distances of a chunk of samples to the ellipsoid of the parameters, with the
-// robust loss folded in as r~ = sign(d) sqrt(rho(d^2)), so that Ceres' cost 0.5 sum r~^2
-// is the robust objective; dr~/dd = rho'(d^2) |d| / sqrt(rho(d^2)).
+// Robustified residual of one sample: r~ = sign(d) sqrt(rho(d^2)), so that 0.5 sum r~^2
+// is the robust objective, and dr~/dd = rho'(d^2) |d| / sqrt(rho(d^2)) (-> 1 at d = 0).
+inline void robustify(const ceres::LossFunction* loss, double d, double* residual,
+                      double* derivative) {
+  if (loss == nullptr) {
+    *residual = d;
+    *derivative = 1.0;
+    return;
+  }
+  double rho[3];
+  loss->Evaluate(d * d, rho);
+  const double root = std::sqrt(rho[0]);
+  *residual = std::copysign(root, d);
+  *derivative = root > 0.0 ? rho[1] * std::abs(d) / root : std::sqrt(rho[1]);
+}
+
+// A chunk of samples as one residual block of p + 1 rows, where p is the parameter
+// count. Gauss-Newton and Levenberg-Marquardt see a problem only through J^T J, J^T r
+// and r^T r; with J^T J = V L V^T the block returns
+//   jacobian  J~ = [L^1/2 V^T; 0]             (so J~^T J~ = J^T J)
+//   residual  r~ = [L^-1/2 V^T J^T r; e],      e = sqrt(r^T r - |L^-1/2 V^T J^T r|^2)
+// (so J~^T r~ = J^T r and |r~|^2 = r^T r): the same steps and costs as one residual
+// per sample, without an N x p Jacobian in Ceres (memory and bandwidth). Residual-only
+// evaluations return (0, ..., 0, |r|).
 class ProjectionCost final : public ceres::CostFunction {
  public:
   ProjectionCost(const Eigen::Ref<const Eigen::Matrix3Xd>* raw, Eigen::Index begin,
                  Eigen::Index end, Model model, const ceres::LossFunction* loss)
-      : raw_(raw), begin_(begin), model_(model), loss_(loss) {
-    set_num_residuals(static_cast<int>(end - begin));
+      : raw_(raw), begin_(begin), end_(end), model_(model), loss_(loss) {
+    set_num_residuals(parameter_count(model) + 1);
     mutable_parameter_block_sizes()->push_back(parameter_count(model));
   }
 
@@ -80,33 +101,56 @@ class ProjectionCost final : public ceres::CostFunction {
     const Ellipsoid ellipsoid = from_parameters(model_, parameters[0]);
     const EllipsoidProjector projector(ellipsoid);
     if (!projector.valid()) return false;  // Ceres rejects the step and shrinks it
-    double* jacobian = jacobians != nullptr ? jacobians[0] : nullptr;
-    for (int i = 0; i < num_residuals(); ++i) {
-      const ClosestPoint point = projector.project((*raw_).col(begin_ + i));
-      const double d = point.signed_distance;
-      double scale = 1.0;
-      if (loss_ != nullptr) {
-        double rho[3];
-        loss_->Evaluate(d * d, rho);
-        const double root = std::sqrt(rho[0]);
-        residuals[i] = std::copysign(root, d);
-        scale = root > 0.0 ? rho[1] * std::abs(d) / root : std::sqrt(rho[1]);
-      } else {
-        residuals[i] = d;
-      }
-      if (!std::isfinite(residuals[i])) return false;
-      if (jacobian != nullptr) {
-        double* row = jacobian + static_cast<std::ptrdiff_t>(i) * p;
-        distance_jacobian(model_, point, row);
-        for (int k = 0; k < p; ++k) row[k] *= scale;
+    const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
+    Eigen::Matrix<double, 9, 9> jtj = Eigen::Matrix<double, 9, 9>::Zero();
+    Eigen::Matrix<double, 9, 1> jtr = Eigen::Matrix<double, 9, 1>::Zero();
+    Eigen::Matrix<double, 9, 1> row = Eigen::Matrix<double, 9, 1>::Zero();
+    double rtr = 0.0;
+    for (Eigen::Index i = begin_; i < end_; ++i) {
+      const ClosestPoint point = projector.project((*raw_).col(i));
+      double r, scale;
+      robustify(loss_, point.signed_distance, &r, &scale);
+      rtr += r * r;
+      if (want_jacobian) {
+        distance_jacobian(model_, point, row.data());
+        row.head(p) *= scale;
+        jtj.selfadjointView<Eigen::Lower>().rankUpdate(row);
+        jtr += r * row;
       }
     }
-    return true;
+    if (!std::isfinite(rtr)) return false;
+    Eigen::Map<Eigen::VectorXd> out(residuals, p + 1);
+    out.setZero();
+    if (!want_jacobian) {
+      out(p) = std::sqrt(rtr);
+      return true;
+    }
+    const Eigen::MatrixXd normal =
+        jtj.topLeftCorner(p, p).selfadjointView<Eigen::Lower>();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(normal);
+    const Eigen::VectorXd values = eigen.eigenvalues().cwiseMax(0.0);
+    // Directions with no information in this chunk carry no gradient either (J^T r lies
+    // in the range of J^T J); drop them below round-off.
+    const double floor = 1e-14 * values.maxCoeff();
+    const Eigen::VectorXd projected = eigen.eigenvectors().transpose() * jtr.head(p);
+    double explained = 0.0;
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+        jacobian(jacobians[0], p + 1, p);
+    jacobian.setZero();
+    for (int k = 0; k < p; ++k) {
+      if (values(k) <= floor) continue;
+      const double root = std::sqrt(values(k));
+      jacobian.row(k) = root * eigen.eigenvectors().col(k).transpose();
+      out(k) = projected(k) / root;
+      explained += out(k) * out(k);
+    }
+    out(p) = std::sqrt(std::max(0.0, rtr - explained));
+    return out.allFinite() && jacobian.allFinite();
   }
 
  private:
   const Eigen::Ref<const Eigen::Matrix3Xd>* raw_;
-  Eigen::Index begin_;
+  Eigen::Index begin_, end_;
   Model model_;
   const ceres::LossFunction* loss_;
 };
@@ -176,7 +220,7 @@ ceres::Solver::Options solver_options(const RefineOptions& options) {
   ceres::Solver::Options solver;
   solver.max_num_iterations = options.max_iterations;
   solver.num_threads = std::max(1, options.num_threads);
-  solver.function_tolerance = kFunctionTolerance;
+  solver.function_tolerance = options.function_tolerance;
   solver.gradient_tolerance = kGradientTolerance;
   solver.parameter_tolerance = kParameterTolerance;
   solver.logging_type = ceres::SILENT;
@@ -200,47 +244,61 @@ EllipsoidProjector::EllipsoidProjector(const Ellipsoid& ellipsoid)
 ClosestPoint EllipsoidProjector::project(const Eigen::Vector3d& raw) const {
   // Principal coordinates y; the closest point z_k = a_k^2 y_k / (a_k^2 + t) where t
   // solves f(t) = sum (a_k y_k / (a_k^2 + t))^2 - 1 = 0 on t > -min a_k^2. f is convex
-  // and decreasing there, so Newton started where f >= 0 climbs monotonically to the
-  // root. t0 = max_k (a_k |y_k| - a_k^2) has f(t0) >= 0 (its own term is >= 1).
+  // and decreasing there. Samples lie near the surface, so t = 0 is close to the root:
+  // Newton from there, kept inside a bracket [lo, hi] with f(lo) >= 0 >= f(hi), and
+  // bisection whenever a step would leave it. lo starts at max_k (a_k |y_k| - a_k^2),
+  // where f >= 0 because that term alone is >= 1.
   const Eigen::Vector3d y = axes_.transpose() * (raw - centre_);
-  const Eigen::Vector3d a = semi_axes_;
-  const Eigen::Vector3d a2 = a.cwiseProduct(a);
-  const double a2_min = a2.minCoeff();
-  double t = -a2_min;
-  for (int k = 0; k < 3; ++k) t = std::max(t, a(k) * std::abs(y(k)) - a2(k));
-  if (t <= -a2_min) {
-    // y has no component along the shortest axis and sits deep inside: nudge t off
-    // the pole; the iteration below then finds the root if there is one.
-    t = -a2_min * (1.0 - 1e-12);
-  }
+  const double a2[3] = {semi_axes_(0) * semi_axes_(0), semi_axes_(1) * semi_axes_(1),
+                        semi_axes_(2) * semi_axes_(2)};
+  const double p[3] = {semi_axes_(0) * y(0), semi_axes_(1) * y(1), semi_axes_(2) * y(2)};
+  const double a2_min = std::min({a2[0], a2[1], a2[2]});
+  const double a2_max = std::max({a2[0], a2[1], a2[2]});
+  double lo = -a2_min;
+  for (int k = 0; k < 3; ++k) lo = std::max(lo, std::abs(p[k]) - a2[k]);
+  double hi = std::numeric_limits<double>::infinity();
+  double t = std::max(0.0, lo);
   for (int step = 0; step < kMaxNewtonSteps; ++step) {
-    const Eigen::Vector3d denominator = a2.array() + t;
-    const Eigen::Vector3d q = a.cwiseProduct(y).cwiseQuotient(denominator);
-    const double f = q.squaredNorm() - 1.0;
-    const double slope = -2.0 * q.cwiseAbs2().cwiseQuotient(denominator).sum();
-    if (!(slope < 0.0)) break;
-    double next = t - f / slope;
-    // Stay in the domain if round-off put us on the wrong side of the root.
-    if (next <= -a2_min) next = 0.5 * (t - a2_min);
+    double f = -1.0, slope = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double inverse = 1.0 / (a2[k] + t);
+      const double q = p[k] * inverse;
+      f += q * q;
+      slope -= 2.0 * q * q * inverse;
+    }
+    if (f > 0.0) {
+      lo = t;
+    } else if (f < 0.0) {
+      hi = t;
+    } else {
+      break;
+    }
+    double next = slope < 0.0 ? t - f / slope : 0.5 * (lo + hi);
+    if (!(next > lo && next < hi)) {
+      next = std::isfinite(hi) ? 0.5 * (lo + hi) : 2.0 * std::abs(t) + a2_max;
+    }
     const double change = std::abs(next - t);
     t = next;
-    if (change <= 1e-15 * (std::abs(t) + a2.maxCoeff())) break;
+    // Convergence is quadratic with error_next ~ error^2 / a^2, so a step below 1e-8 of
+    // the scale leaves an error near 1e-16 of it: round-off.
+    if (change <= 1e-8 * (std::abs(t) + a2_max)) break;
   }
-  const Eigen::Vector3d z = a2.cwiseProduct(y).cwiseQuotient((a2.array() + t).matrix());
-  Eigen::Vector3d u_principal = z.cwiseQuotient(a);
+  Eigen::Vector3d u_principal(p[0] / (a2[0] + t), p[1] / (a2[1] + t), p[2] / (a2[2] + t));
   const double u_norm = u_principal.norm();
   if (u_norm > 0.0 && std::isfinite(u_norm)) {
     u_principal /= u_norm;
   } else {
+    // The sample is the centre (or its shortest-axis coordinate is zero deep inside):
+    // the end of the shortest axis is a closest point.
     u_principal = Eigen::Vector3d::Zero();
     Eigen::Index shortest;
-    a.minCoeff(&shortest);
+    semi_axes_.minCoeff(&shortest);
     u_principal(shortest) = 1.0;
   }
-  // Snap z onto the surface with the normalised direction, then the outward normal is
-  // the gradient of |z / a|^2, i.e. u_principal / a.
-  const Eigen::Vector3d on_surface = a.cwiseProduct(u_principal);
-  const Eigen::Vector3d n_principal = u_principal.cwiseQuotient(a).normalized();
+  // z_k / a_k = a_k y_k / (a_k^2 + t) = u_k. Snap onto the surface with the normalised
+  // direction; the outward normal is the gradient of |z / a|^2, i.e. u / a.
+  const Eigen::Vector3d on_surface = semi_axes_.cwiseProduct(u_principal);
+  const Eigen::Vector3d n_principal = u_principal.cwiseQuotient(semi_axes_).normalized();
   ClosestPoint point;
   point.direction = axes_ * u_principal;
   point.normal = axes_ * n_principal;

@@ -75,6 +75,9 @@ struct RefineOptions {
   int max_iterations = 100;
   int num_threads = 2;   // the machine has 2 cores
   bool verbose = false;  // full Ceres report instead of the brief one
+  // Relative cost change at which Ceres stops. 1e-10 leaves the estimate about
+  // sqrt(1e-10 N) standard deviations from the optimum (0.01 at N = 10^6; refine.cc).
+  double function_tolerance = 1e-10;
 };
 
 struct RefineResult {

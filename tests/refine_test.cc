@@ -215,6 +215,7 @@ TEST(Refine, ProjectionAndLatentFormsAgree) {
       options.model = model;
       options.loss = loss;
       options.loss_scale = 0.6;  // 2 sigma
+      options.function_tolerance = 1e-15;
       const RefineResult projection =
           refine(simulation.raw, {start.centre, start.shape}, options);
       const RefineResult latent =
@@ -222,10 +223,10 @@ TEST(Refine, ProjectionAndLatentFormsAgree) {
       ASSERT_TRUE(projection.success) << projection.message;
       ASSERT_TRUE(latent.success) << latent.message;
       const std::string label = std::string(to_string(model)) + "/" + to_string(loss);
-      // Each solver stops at a relative cost change of 1e-12; at this cost C (~3400,
-      // outliers included) that leaves the parameters sqrt(2e-12 C) / sigma ~ 3e-4
-      // standard deviations from the optimum. Require agreement within 1 % of
-      // sigma / sqrt(N) (the offset's sd): 1.7e-4 uT, still 50x below any estimate's sd.
+      // Run both to a relative cost change of 1e-15 so that the comparison is between
+      // optima, not stopping rules: that leaves each about sqrt(1e-15 C) / sigma ~ 1e-5
+      // standard deviations away (cost C ~ 3400 with the outliers). Require agreement
+      // within 1 % of sigma / sqrt(N) (the offset's sd): 1.7e-4 uT.
       const double agreement = 0.01 * 0.3 / std::sqrt(300.0);
       EXPECT_LT((projection.ellipsoid.centre - latent.ellipsoid.centre).norm(), agreement)
           << label;

@@ -7,12 +7,14 @@
 #include <cmath>
 #include <cstdarg>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "algebraic_fit.h"
 #include "refine.h"
+#include "uncertainty.h"
 
 namespace magcal {
 namespace {
@@ -90,7 +92,35 @@ struct ModelFit {
   double noise_sigma = 0.0;     // from the inliers' residuals
   std::vector<std::int64_t> outliers;
   double bic = 0.0;
+  // Uncertainty (assess()).
+  bool conditioned = false;
+  double reciprocal_condition = 0.0;
+  internal::Matrix9d theta_covariance = internal::Matrix9d::Zero();
+  double predicted_heading_error_deg = std::numeric_limits<double>::infinity();
 };
+
+// Covariance of theta from the Schur-eliminated information at the closest-point
+// directions, outliers left out (weight 0), times the inlier noise variance; and the
+// heading error it predicts.
+void assess(const FitOptions& options, ModelFit* fit) {
+  Eigen::VectorXd weights = Eigen::VectorXd::Ones(fit->directions.cols());
+  for (std::int64_t index : fit->outliers) weights(index) = 0.0;
+  const internal::Matrix9d information = internal::information_matrix(
+      fit->ellipsoid.centre, fit->ellipsoid.shape, fit->directions, weights);
+  const Eigen::MatrixXd basis = internal::model_basis(fit->model, fit->ellipsoid.shape);
+  fit->conditioned = internal::theta_covariance(
+      information, basis, fit->noise_sigma, options.min_reciprocal_condition,
+      &fit->theta_covariance, &fit->reciprocal_condition);
+  if (fit->conditioned) {
+    fit->predicted_heading_error_deg = internal::predicted_direction_error_deg(
+        fit->ellipsoid.centre, fit->ellipsoid.shape, fit->theta_covariance);
+  }
+  if (!std::isfinite(fit->predicted_heading_error_deg) ||
+      !fit->theta_covariance.allFinite()) {
+    fit->conditioned = false;
+    fit->predicted_heading_error_deg = std::numeric_limits<double>::infinity();
+  }
+}
 
 ModelFit fit_model(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
                    const Ellipsoid& start, const FitOptions& options, Loss loss,
@@ -257,6 +287,9 @@ bool FitOptions::Validate(std::string* error) const {
   if (min_samples < 10) {
     return fail("min_samples must be at least 10 (9 parameters + 1)");
   }
+  if (!(min_coverage >= 0.0 && min_coverage <= 1.0)) {
+    return fail("min_coverage must be a fraction in [0, 1]");
+  }
   if (max_iterations < 1) return fail("max_iterations must be at least 1");
   if (!(min_reciprocal_condition > 0.0) || !(min_reciprocal_condition < 1.0)) {
     return fail("min_reciprocal_condition must be in (0, 1)");
@@ -372,23 +405,50 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
       fits.push_back(fit_model(raw, model, symmetric, options, options.loss, loss_scale));
     }
   }
-  // Model choice: the lowest BIC among the fits that worked.
-  const ModelFit* chosen = nullptr;
-  for (const ModelFit& candidate : fits) {
-    if (candidate.ok && (chosen == nullptr || candidate.bic < chosen->bic)) {
-      chosen = &candidate;
-    }
+  // Model choice: by BIC among the fits that worked, lowest first; with auto, a model the
+  // data cannot pin down (ill-conditioned, or predicted heading error above the limit)
+  // gives way to the next simpler one, and model_reason says so.
+  std::vector<ModelFit*> ranked;
+  for (ModelFit& candidate : fits) {
+    if (!candidate.ok) continue;
+    assess(options, &candidate);
+    ranked.push_back(&candidate);
   }
-  if (chosen == nullptr) {
-    return failure(std::move(summary), fits.back().status, fits.back().message);
+  if (ranked.empty()) {
+    return failure(std::move(summary), fits.front().status, fits.front().message);
+  }
+  std::sort(ranked.begin(), ranked.end(),
+            [](const ModelFit* a, const ModelFit* b) { return a->bic < b->bic; });
+  auto pinned = [&options](const ModelFit* fit) {
+    return fit->conditioned &&
+           fit->predicted_heading_error_deg <= options.max_heading_error_deg;
+  };
+  ModelFit* chosen = ranked.front();
+  std::string fallback;
+  if (options.model == Model::kAuto && !pinned(chosen)) {
+    for (ModelFit* candidate : ranked) {
+      if (pinned(candidate) && internal::parameter_count(candidate->model) <
+                                   internal::parameter_count(chosen->model)) {
+        fallback = printf_string(
+            "; the data cannot pin down the %s model (%s), fell back to %s",
+            to_string(chosen->model),
+            chosen->conditioned ? printf_string("predicted heading error %.2g deg",
+                                                chosen->predicted_heading_error_deg)
+                                      .c_str()
+                                : "ill-conditioned",
+            to_string(candidate->model));
+        chosen = candidate;
+        break;
+      }
+    }
   }
   summary.model = chosen->model;
   if (options.model == Model::kAuto) {
     std::string reason = "BIC:";
-    for (const ModelFit& candidate : fits) {
-      reason += printf_string(" %s %.1f", to_string(candidate.model), candidate.bic);
+    for (const ModelFit* candidate : ranked) {
+      reason += printf_string(" %s %.1f", to_string(candidate->model), candidate->bic);
     }
-    summary.model_reason = reason + "; lowest chosen";
+    summary.model_reason = reason + (fallback.empty() ? "; lowest chosen" : fallback);
   } else {
     summary.model_reason = "requested";
   }
@@ -404,7 +464,7 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
   }
 
   // Calibration W = F M^-1: F given, or det(M)^(1/3) so that det W = 1.
-  const Eigen::Matrix3d& shape = chosen->ellipsoid.shape;
+  const Eigen::Matrix3d shape = chosen->ellipsoid.shape;
   const double field = options.field_strength.has_value()
                            ? *options.field_strength
                            : std::cbrt(shape.determinant());
@@ -428,10 +488,59 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
     return failure(std::move(summary), FitStatus::kNoConvergence,
                    "the fit produced an invalid calibration: " + invalid);
   }
+
+  // Coverage of the calibrated directions. The closest-point direction u* is the
+  // calibrated direction (h = F M^-1 (b + M u* - b) = F u*); outliers left out.
+  Eigen::Matrix3Xd& directions = chosen->directions;
+  for (std::int64_t index : chosen->outliers) directions.col(index).setZero();
+  summary.coverage = compute_coverage(directions);
+  const std::string hint = !summary.coverage.hints.empty()
+                               ? summary.coverage.hints.front()
+                               : "turn the sensor through more orientations";
+
+  if (!chosen->conditioned) {
+    return failure(
+        std::move(summary), FitStatus::kIllConditioned,
+        printf_string("the data cannot pin down the %s model (reciprocal condition "
+                      "%.2g, coverage %.0f %%): %s",
+                      to_string(chosen->model), chosen->reciprocal_condition,
+                      100.0 * summary.coverage.fraction, hint.c_str()));
+  }
+  summary.covariance =
+      internal::calibration_covariance(chosen->ellipsoid.shape, chosen->theta_covariance,
+                                       options.field_strength.has_value(), field);
+  summary.predicted_heading_error_deg = chosen->predicted_heading_error_deg;
+  if (!summary.covariance.allFinite() ||
+      !std::isfinite(summary.predicted_heading_error_deg) ||
+      !std::isfinite(summary.noise_sigma)) {
+    summary.covariance.setZero();
+    return failure(std::move(summary), FitStatus::kNoConvergence,
+                   "the uncertainty of the fit is not finite");
+  }
+  if (summary.coverage.fraction < options.min_coverage) {
+    return failure(
+        std::move(summary), FitStatus::kIllConditioned,
+        printf_string(
+            "coverage %.0f %% is below the %.0f %% needed: the calibration would "
+            "be extrapolated to directions never seen (predicted heading error "
+            "%.2g deg holds only if the model is exact there): %s",
+            100.0 * summary.coverage.fraction, 100.0 * options.min_coverage,
+            summary.predicted_heading_error_deg, hint.c_str()));
+  }
+  if (summary.predicted_heading_error_deg > options.max_heading_error_deg) {
+    return failure(
+        std::move(summary), FitStatus::kHeadingErrorTooLarge,
+        printf_string("predicted heading error %.2g deg RMS exceeds the %.2g deg limit "
+                      "(coverage %.0f %%): %s",
+                      summary.predicted_heading_error_deg, options.max_heading_error_deg,
+                      100.0 * summary.coverage.fraction, hint.c_str()));
+  }
   summary.status = FitStatus::kOk;
-  summary.message =
-      printf_string("fitted %s model to %lld samples", to_string(summary.model),
-                    static_cast<long long>(raw.cols()));
+  summary.message = printf_string(
+      "fitted %s model to %lld samples: predicted heading error %.2g deg RMS, coverage "
+      "%.0f %%",
+      to_string(summary.model), static_cast<long long>(raw.cols()),
+      summary.predicted_heading_error_deg, 100.0 * summary.coverage.fraction);
   return summary;
 }
 

@@ -51,6 +51,9 @@ TEST(FitOptions, Validate) {
   options.min_samples = 3;
   EXPECT_FALSE(options.Validate(&error));
   options = FitOptions();
+  options.min_coverage = 1.5;
+  EXPECT_FALSE(options.Validate(&error));
+  options = FitOptions();
   options.max_iterations = 0;
   EXPECT_FALSE(options.Validate(&error));
   options = FitOptions();
@@ -199,6 +202,56 @@ TEST(Fit, RefinementConvergesAndReportsTheSolver) {
   // After calibration |h| spreads by about the noise (0.3 uT); before, by the distortion.
   EXPECT_LT(summary.rms_after, 0.5);
   EXPECT_GT(summary.rms_before, 5.0 * summary.rms_after);
+}
+
+TEST(Fit, FillsUncertaintyAndCoverage) {
+  SimulationOptions options;
+  options.truth = thesis_truth();
+  options.samples = 3000;
+  const FitSummary summary = fit(simulate(options).raw, FitOptions());
+  ASSERT_TRUE(summary.ok()) << summary.message;
+  EXPECT_TRUE(summary.covariance.allFinite());
+  // Offset variances ~ 3 sigma^2 / N = 9e-5 uT^2 on a full sphere; all positive.
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_GT(summary.covariance(k, k), 0.0);
+    EXPECT_LT(summary.covariance(k, k), 1e-3);
+  }
+  EXPECT_GT(summary.predicted_heading_error_deg, 0.0);
+  EXPECT_LT(summary.predicted_heading_error_deg, 0.1);
+  EXPECT_GT(summary.coverage.fraction, 0.9);
+  EXPECT_NE(summary.BriefReport().find("predicted heading error"), std::string::npos);
+}
+
+TEST(Fit, RefusesACapWithAHint) {
+  SimulationOptions options;
+  options.truth = thesis_truth();
+  options.trajectory = Trajectory::kCap;
+  options.cap_half_angle_deg = 60.0;  // a 120 degree cap
+  options.samples = 3000;
+  const FitSummary summary = fit(simulate(options).raw, FitOptions());
+  EXPECT_FALSE(summary.ok());
+  EXPECT_TRUE(summary.status == FitStatus::kHeadingErrorTooLarge ||
+              summary.status == FitStatus::kIllConditioned)
+      << to_string(summary.status) << ": " << summary.message;
+  EXPECT_NE(summary.message.find("rotate"), std::string::npos) << summary.message;
+}
+
+TEST(Fit, AutoFallsBackWhenTheFullMatrixIsNotPinnedDown) {
+  // A flat yaw-only sweep cannot pin down the symmetric model; a pure hard-iron truth
+  // lets the sphere model through.
+  SimulationOptions options;
+  options.truth =
+      make_distortion({10.0, -20.0, 5.0}, {1.0, 1.0, 1.0}, {0.0, 0.0, 0.0}, 48.0);
+  options.trajectory = Trajectory::kYawOnly;
+  options.max_tilt_deg = 20.0;
+  options.samples = 3000;
+  FitOptions fit_options;
+  fit_options.model = Model::kSymmetric;
+  const FitSummary symmetric = fit(simulate(options).raw, fit_options);
+  fit_options.model = Model::kAuto;
+  const FitSummary automatic = fit(simulate(options).raw, fit_options);
+  EXPECT_GT(symmetric.predicted_heading_error_deg, automatic.predicted_heading_error_deg);
+  EXPECT_NE(automatic.model, Model::kSymmetric) << automatic.model_reason;
 }
 
 }  // namespace

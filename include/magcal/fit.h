@@ -10,12 +10,11 @@
 #ifndef MAGCAL_FIT_H_
 #define MAGCAL_FIT_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "magcal/calibration.h"
 #include "magcal/coverage.h"
@@ -55,6 +54,14 @@ struct FitOptions {
   // Refuse when the predicted RMS heading error exceeds this, in degrees. 1 degree is
   // the accuracy a consumer-grade compass is expected to reach.
   double max_heading_error_deg = 1.0;
+  // Refuse (kIllConditioned) when fewer than this fraction of the coverage cells hold
+  // calibrated samples. The predicted heading error assumes the ellipsoid model holds
+  // exactly in directions never visited; below half the sphere the calibration is mostly
+  // extrapolation, where any unmodelled error (temperature drift, a field that moves with
+  // the sensor) grows unchecked. 0.5: a 120 degree cap covers about 35 % of the cells and
+  // a flat +-20 degree sweep about 32 % (both refused); an upper hemisphere at 60 degrees
+  // inclination about 80 %.
+  double min_coverage = 0.5;
   // Fewest samples accepted. 10 = 9 parameters + 1.
   std::int64_t min_samples = 10;
   // Refine with Ceres. false returns the algebraic fit (for comparison and tests).
@@ -73,21 +80,22 @@ struct FitOptions {
 };
 
 enum class FitStatus {
-  kOk,                   // calibration usable
-  kInvalidOptions,       // FitOptions::Validate failed
-  kTooFewSamples,        // fewer than min_samples
-  kDegenerate,           // identical, collinear, coplanar samples or static noise
-  kNotEllipsoid,         // the fitted quadric is not an ellipsoid
-  kNoConvergence,        // the refinement failed or produced non-finite numbers
-  kIllConditioned,       // the data cannot pin down the model's parameters
-  kHeadingErrorTooLarge, // predicted heading error above max_heading_error_deg
+  kOk,                    // calibration usable
+  kInvalidOptions,        // FitOptions::Validate failed
+  kTooFewSamples,         // fewer than min_samples
+  kDegenerate,            // identical, collinear, coplanar samples or static noise
+  kNotEllipsoid,          // the fitted quadric is not an ellipsoid
+  kNoConvergence,         // the refinement failed or produced non-finite numbers
+  kIllConditioned,        // the data cannot pin down the model's parameters
+  kHeadingErrorTooLarge,  // predicted heading error above max_heading_error_deg
 };
 
 const char* to_string(FitStatus status);
 
 struct FitSummary {
   FitStatus status = FitStatus::kNoConvergence;
-  // One or two sentences a user can act on, e.g. "coverage 31 %: rotate about the X axis".
+  // One or two sentences a user can act on, e.g. "coverage 31 %: rotate about the X
+  // axis".
   std::string message;
 
   // Valid only when status == kOk (also filled, for diagnosis, for kHeadingErrorTooLarge
@@ -95,7 +103,7 @@ struct FitSummary {
   Calibration calibration;
 
   Model model = Model::kSymmetric;  // model used
-  std::string model_reason;         // why (e.g. "BIC: symmetric 120.3 below diagonal 980.1")
+  std::string model_reason;  // why (e.g. "BIC: symmetric 120.3 below diagonal 980.1")
   std::int64_t samples_used = 0;
 
   // RMS of |m_i| - mean |m| (raw magnitudes' spread), input units and % of that mean.
@@ -117,8 +125,8 @@ struct FitSummary {
   std::string termination;    // e.g. "CONVERGENCE"
   std::string solver_report;  // Ceres' brief report (full report when verbose)
 
-  // Covariance of the 9 parameters (b_x, b_y, b_z, W_xx, W_xy, W_xz, W_yy, W_yz, W_zz), in
-  // the units of b and W, from the Schur complement of the information matrix with the
+  // Covariance of the 9 parameters (b_x, b_y, b_z, W_xx, W_xy, W_xz, W_yy, W_yz, W_zz),
+  // in the units of b and W, from the Schur complement of the information matrix with the
   // latent directions as nuisance, times the estimated noise variance. For the sphere and
   // diagonal models the fixed entries have zero variance.
   Eigen::Matrix<double, 9, 9> covariance = Eigen::Matrix<double, 9, 9>::Zero();

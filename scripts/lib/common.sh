@@ -41,7 +41,9 @@ ensure_packages() {
 # configure_and_build PRESET [TARGET...]: cmake --preset PRESET, then build.
 configure_and_build() {
   local preset="$1"; shift
-  export CCACHE_BASEDIR="$MAGCAL_ROOT"
+  # Relative paths and no working-directory hash, so a fresh clone elsewhere (CI) hits
+  # the cache that earlier builds on this machine filled, debug info included.
+  export CCACHE_BASEDIR="$MAGCAL_ROOT" CCACHE_NOHASHDIR=1
   log "configuring ($preset)"
   cmake --preset "$preset" -S "$MAGCAL_ROOT" >/dev/null
   log "building ($preset, $MAGCAL_JOBS jobs)"

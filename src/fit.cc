@@ -65,6 +65,12 @@ constexpr double kLossScaleSigmas = 2.0;
 // A sample is reported as an outlier beyond this many sigmas: P(|z| > 4) = 6e-5, about
 // one false alarm in 14,326 clean samples, while the loss weights it at most 2 / 4 = 0.5.
 constexpr double kOutlierSigmas = 4.0;
+// P(|z| > kOutlierSigmas) for Gaussian noise, and the factor by which the count beyond
+// it must exceed that expectation (plus the same number of samples) before the outliers
+// are left out and the model refitted: 3x is far outside the Poisson scatter of the
+// expected count.
+constexpr double kOutlierTailProbability = 6.3e-5;
+constexpr double kOutlierExcess = 3.0;
 // Refit when the loss scale re-estimated after the robust fit differs from the one used
 // by more than this fraction: a 25 % change of a Huber scale changes the estimator's
 // efficiency by under 2 %, so smaller changes are not worth another solve.
@@ -122,56 +128,84 @@ void assess(const FitOptions& options, ModelFit* fit) {
   }
 }
 
+// Noise sigma, outliers and the objective of a fitted ellipsoid (fit_model()).
+void classify(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Loss loss,
+              ModelFit* result) {
+  // Noise: a robust first guess, then the RMS of the samples within kOutlierSigmas of it,
+  // corrected for the fitted parameters.
+  const double robust_sigma = kMadToSigma * median_abs(result->distances);
+  const double threshold = kOutlierSigmas * robust_sigma;
+  double sum_squares = 0.0;
+  std::int64_t inliers = 0;
+  result->outliers.clear();
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    const double d = result->distances(i);
+    if (std::abs(d) <= threshold) {
+      sum_squares += d * d;
+      ++inliers;
+    } else if (loss != Loss::kNone) {
+      result->outliers.push_back(static_cast<std::int64_t>(i));
+    }
+  }
+  const int parameters = internal::parameter_count(result->model);
+  result->noise_sigma = std::sqrt(
+      sum_squares / std::max<double>(1.0, static_cast<double>(inliers - parameters)));
+}
+
 ModelFit fit_model(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
                    const Ellipsoid& start, const FitOptions& options, Loss loss,
                    double loss_scale) {
   ModelFit result;
   result.model = model;
   result.ellipsoid = start;
-  if (options.refine) {
-    internal::RefineOptions refine_options;
-    refine_options.model = model;
-    refine_options.loss = loss;
-    refine_options.loss_scale = loss_scale;
-    refine_options.max_iterations = options.max_iterations;
-    refine_options.verbose = options.verbose;
-    result.refined = internal::refine(raw, start, refine_options);
-    if (!result.refined.success) {
-      result.status = FitStatus::kNoConvergence;
-      result.message = result.refined.message;
+  const double n = static_cast<double>(raw.cols());
+  std::vector<std::uint8_t> excluded;
+  // Pass 0 uses every sample. Huber's influence is bounded but does not vanish: each
+  // far outlier still pulls with the loss scale, and bursts pull coherently. So when
+  // there are more samples beyond kOutlierSigmas than Gaussian noise explains, pass 1
+  // refits without them (a redescending, "skipped" Huber).
+  for (int pass = 0; pass < 2; ++pass) {
+    if (options.refine) {
+      internal::RefineOptions refine_options;
+      refine_options.model = model;
+      refine_options.loss = loss;
+      refine_options.loss_scale = loss_scale;
+      refine_options.max_iterations = options.max_iterations;
+      refine_options.verbose = options.verbose;
+      refine_options.excluded = pass == 0 ? nullptr : &excluded;
+      result.refined = internal::refine(raw, result.ellipsoid, refine_options);
+      if (!result.refined.success) {
+        result.status = FitStatus::kNoConvergence;
+        result.message = result.refined.message;
+        return result;
+      }
+      result.ellipsoid = result.refined.ellipsoid;
+    }
+    if (!internal::project_all(raw, result.ellipsoid, &result.distances,
+                               &result.directions)) {
+      result.status = FitStatus::kNotEllipsoid;
+      result.message = "the fitted shape is not a valid ellipsoid";
       return result;
     }
-    result.ellipsoid = result.refined.ellipsoid;
-  }
-  if (!internal::project_all(raw, result.ellipsoid, &result.distances,
-                             &result.directions)) {
-    result.status = FitStatus::kNotEllipsoid;
-    result.message = "the fitted shape is not a valid ellipsoid";
-    return result;
-  }
-  // Noise: a robust first guess, then the RMS of the samples within kOutlierSigmas of it,
-  // corrected for the fitted parameters.
-  const double n = static_cast<double>(raw.cols());
-  const double robust_sigma = kMadToSigma * median_abs(result.distances);
-  const double threshold = kOutlierSigmas * robust_sigma;
-  double sum_squares = 0.0, all_squares = 0.0;
-  std::int64_t inliers = 0;
-  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
-    const double d = result.distances(i);
-    all_squares += d * d;
-    if (std::abs(d) <= threshold) {
-      sum_squares += d * d;
-      ++inliers;
-    } else if (loss != Loss::kNone) {
-      result.outliers.push_back(static_cast<std::int64_t>(i));
+    classify(raw, loss, &result);
+    const double expected_by_noise = kOutlierTailProbability * n;
+    const bool excess = static_cast<double>(result.outliers.size()) >
+                        kOutlierExcess * expected_by_noise + kOutlierExcess;
+    if (pass == 1 || !options.refine || loss == Loss::kNone || !excess) break;
+    excluded.assign(static_cast<std::size_t>(raw.cols()), 0);
+    for (std::int64_t index : result.outliers) {
+      excluded[static_cast<std::size_t>(index)] = 1;
     }
   }
-  const int parameters = internal::parameter_count(model);
-  result.noise_sigma = std::sqrt(
-      sum_squares / std::max<double>(1.0, static_cast<double>(inliers - parameters)));
   // BIC of the robust objective: N ln(2 cost / N) + k ln N. Without refinement the
   // objective is the plain sum of squares.
-  const double cost = options.refine ? result.refined.final_cost : 0.5 * all_squares;
+  double cost = 0.0;
+  if (options.refine) {
+    cost = result.refined.final_cost;
+  } else {
+    cost = 0.5 * result.distances.squaredNorm();
+  }
+  const int parameters = internal::parameter_count(model);
   result.bic = n * std::log(std::max(2.0 * cost / n, 1e-300)) + parameters * std::log(n);
   if (!std::isfinite(result.noise_sigma) || !std::isfinite(result.bic)) {
     result.status = FitStatus::kNoConvergence;

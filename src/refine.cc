@@ -89,8 +89,14 @@ inline void robustify(const ceres::LossFunction* loss, double d, double* residua
 class ProjectionCost final : public ceres::CostFunction {
  public:
   ProjectionCost(const Eigen::Ref<const Eigen::Matrix3Xd>* raw, Eigen::Index begin,
-                 Eigen::Index end, Model model, const ceres::LossFunction* loss)
-      : raw_(raw), begin_(begin), end_(end), model_(model), loss_(loss) {
+                 Eigen::Index end, Model model, const ceres::LossFunction* loss,
+                 const std::vector<std::uint8_t>* excluded)
+      : raw_(raw),
+        begin_(begin),
+        end_(end),
+        model_(model),
+        loss_(loss),
+        excluded_(excluded) {
     set_num_residuals(parameter_count(model) + 1);
     mutable_parameter_block_sizes()->push_back(parameter_count(model));
   }
@@ -107,6 +113,8 @@ class ProjectionCost final : public ceres::CostFunction {
     Eigen::Matrix<double, 9, 1> row = Eigen::Matrix<double, 9, 1>::Zero();
     double rtr = 0.0;
     for (Eigen::Index i = begin_; i < end_; ++i) {
+      if (excluded_ != nullptr && (*excluded_)[static_cast<std::size_t>(i)] != 0)
+        continue;
       const ClosestPoint point = projector.project((*raw_).col(i));
       double r, scale;
       robustify(loss_, point.signed_distance, &r, &scale);
@@ -153,6 +161,7 @@ class ProjectionCost final : public ceres::CostFunction {
   Eigen::Index begin_, end_;
   Model model_;
   const ceres::LossFunction* loss_;
+  const std::vector<std::uint8_t>* excluded_;
 };
 
 // Reference form: residual m - (b + M u) with u on the unit sphere.
@@ -391,6 +400,11 @@ RefineResult refine(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const Ellipso
     result.message = "refine: the starting ellipsoid is not valid";
     return result;
   }
+  if (options.excluded != nullptr &&
+      options.excluded->size() != static_cast<std::size_t>(raw.cols())) {
+    result.message = "refine: the exclusion mask does not match the samples";
+    return result;
+  }
   const std::unique_ptr<ceres::LossFunction> loss =
       make_loss(options.loss, options.loss_scale);
   Eigen::VectorXd parameters = to_parameters(options.model, start);
@@ -400,8 +414,8 @@ RefineResult refine(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const Ellipso
   for (Eigen::Index begin = 0; begin < raw.cols(); begin += kChunk) {
     const Eigen::Index end = std::min<Eigen::Index>(raw.cols(), begin + kChunk);
     problem.AddResidualBlock(
-        new ProjectionCost(&raw, begin, end, options.model, loss.get()), nullptr,
-        parameters.data());
+        new ProjectionCost(&raw, begin, end, options.model, loss.get(), options.excluded),
+        nullptr, parameters.data());
   }
   ceres::Solver::Options solver = solver_options(options);
   // 4 to 9 parameters: the normal equations are tiny and dense.

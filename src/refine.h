@@ -19,7 +19,9 @@
 #define MAGCAL_SRC_REFINE_H_
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "magcal/fit.h"
 
@@ -78,6 +80,8 @@ struct RefineOptions {
   // Relative cost change at which Ceres stops. 1e-10 leaves the estimate about
   // sqrt(1e-10 N) standard deviations from the optimum (0.01 at N = 10^6; refine.cc).
   double function_tolerance = 1e-10;
+  // Samples to leave out (non-zero entries), or null for none; size N when given.
+  const std::vector<std::uint8_t>* excluded = nullptr;
 };
 
 struct RefineResult {

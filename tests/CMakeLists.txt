@@ -94,3 +94,12 @@ if(TARGET ahrs_heading AND TARGET magcal_fit)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/ahrs_heading_test.cmake)
   set_tests_properties(ahrs_heading_end_to_end PROPERTIES LABELS "unit;example")
 endif()
+
+# The accuracy suite is slow (hundreds of fits): labelled so that the sanitizer stage
+# (-LE slow) skips it; accuracy_smoke_test runs two trials of each scenario there.
+magcal_add_test(accuracy_test SOURCES accuracy_test.cc
+                LIBRARIES magcal_test_support Ceres::ceres LABELS slow)
+magcal_add_test(accuracy_smoke_test SOURCES accuracy_test.cc
+                LIBRARIES magcal_test_support Ceres::ceres)
+target_compile_definitions(accuracy_smoke_test PRIVATE MAGCAL_ACCURACY_SMOKE_ONLY)
+magcal_add_test(real_data_test SOURCES real_data_test.cc)

@@ -44,7 +44,10 @@ ExportInfo export_info(const FitSummary& summary, const std::string& date_utc) {
   info.date_utc = date_utc;
   info.samples = summary.samples_used;
   info.model = to_string(summary.model);
-  info.predicted_heading_error_deg = summary.predicted_heading_error_deg;
+  // Noise makes a real prediction positive; 0 is FitSummary's "not computed" default.
+  info.predicted_heading_error_deg = summary.predicted_heading_error_deg > 0.0
+                                         ? summary.predicted_heading_error_deg
+                                         : -1.0;
   return info;
 }
 

@@ -176,6 +176,24 @@ TEST(CHeader, RefusesInvalidCalibrations) {
   }
 }
 
+TEST(CHeader, ExportInfoComesFromTheFitSummary) {
+  FitSummary summary;
+  summary.samples_used = 777;
+  summary.model = Model::kDiagonal;
+  summary.predicted_heading_error_deg = 0.42;
+  const ExportInfo info = export_info(summary, "2026-01-02T03:04:05Z");
+  EXPECT_EQ(info.samples, 777);
+  EXPECT_EQ(info.model, "diagonal");
+  EXPECT_EQ(info.predicted_heading_error_deg, 0.42);
+  EXPECT_EQ(info.date_utc, "2026-01-02T03:04:05Z");
+  // Not computed (the default 0) reads "unknown", never "0 deg".
+  summary.predicted_heading_error_deg = 0.0;
+  std::string header, error;
+  ASSERT_TRUE(
+      to_c_header(TrickyCalibration(), export_info(summary, "now"), &header, &error));
+  EXPECT_NE(header.find("predicted heading error: unknown"), std::string::npos) << header;
+}
+
 TEST(CHeader, UtcTimestampHasTheIsoShape) {
   EXPECT_TRUE(std::regex_match(utc_now_iso8601(),
                                std::regex(R"(\d{4}-\d{2}-\d{2}T\d{2}:\d{2}:\d{2}Z)")));

@@ -30,8 +30,9 @@ struct ExportInfo {
   double predicted_heading_error_deg = -1.0;  // predicted RMS heading error, degrees
 };
 
-// The info of a fit: samples, model and predicted heading error from `summary`, and
-// `date_utc` as given (see utc_now_iso8601()).
+// The info of a fit: samples, model and predicted heading error from `summary` (unknown
+// when the summary's is not positive, i.e. was not computed), and `date_utc` as given
+// (see utc_now_iso8601()).
 ExportInfo export_info(const FitSummary& summary, const std::string& date_utc);
 
 // The current time, UTC, as "YYYY-MM-DDTHH:MM:SSZ".

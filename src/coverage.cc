@@ -157,13 +157,28 @@ bool CoverageOptions::Validate(std::string* error) const {
   return true;
 }
 
+namespace {
+
+// The last partition built on this thread: coverage_cell is called per sample.
+const Partition& cached_partition(int cells) {
+  thread_local int cached_cells = 0;
+  thread_local Partition partition;
+  if (cached_cells != cells) {
+    partition = make_partition(cells);
+    cached_cells = cells;
+  }
+  return partition;
+}
+
+}  // namespace
+
 int coverage_cell(const Eigen::Vector3d& direction, int cells) {
-  return cell_in(make_partition(cells), direction);
+  return cell_in(cached_partition(cells), direction);
 }
 
 Eigen::Vector3d coverage_cell_centre(int index, int cells) {
   assert(index >= 0 && index < cells);
-  const Partition partition = make_partition(cells);
+  const Partition& partition = cached_partition(cells);
   const int bands = static_cast<int>(partition.count.size());
   int band = bands - 1;
   while (band > 0 && partition.first[band] > index) --band;

@@ -5,6 +5,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -511,7 +512,16 @@ TEST(TestSupport, TallyOfAnEfficientEstimatorSitsAtTheBound) {
   EXPECT_NEAR(tally.mse_ratio(), 1.0, 4 * tally.mse_ratio_sd()) << tally.Describe();
   EXPECT_NEAR(tally.direction_ratio(), 1.0, 4 * tally.direction_ratio_sd() + 0.03)
       << tally.Describe();
-  EXPECT_TRUE(test_support::WithinBound(tally, 1.0 + 4 * tally.mse_ratio_sd() + 0.03));
+  EXPECT_NEAR(tally.offset().ratio(), 1.0, 4 * tally.offset().ratio_sd())
+      << tally.Describe();
+  // W = det(M)^(1/3) M^-1 is nonlinear in theta; at relative errors of 1e-3 the delta
+  // method is exact to well within the sampling sd.
+  EXPECT_NEAR(tally.soft_iron().ratio(), 1.0, 4 * tally.soft_iron().ratio_sd())
+      << tally.Describe();
+  const double largest_sd =
+      std::max({tally.offset().ratio_sd(), tally.soft_iron().ratio_sd(),
+                tally.direction_ratio_sd()});
+  EXPECT_TRUE(test_support::WithinBound(tally, 1.0 + 4 * largest_sd + 0.03));
   EXPECT_TRUE(test_support::PredictionMatches(tally, 1.1));
 
   // A clearly biased estimate is caught by Recovers.

@@ -35,6 +35,7 @@ Bound cramer_rao_bound(const Calibration& truth,
   bound.ok = internal::theta_covariance(
       information, internal::model_basis(model, shape), sigma,
       kBoundMinReciprocalCondition, &bound.theta_covariance, &bound.reciprocal_condition);
+  bound.field_given = field_given;
   bound.direction_form = internal::direction_error_quadratic_form(shape);
   if (!bound.ok) {
     const double infinity = std::numeric_limits<double>::infinity();
@@ -89,76 +90,88 @@ void ExpectRecovers(const Calibration& truth, const Calibration& estimate,
   EXPECT_TRUE(Recovers(truth, estimate, bound, sigmas));
 }
 
+void MseRatio::add(const Eigen::Ref<const Eigen::VectorXd>& error,
+                   const Eigen::Ref<const Eigen::MatrixXd>& covariance) {
+  squared_error += error.squaredNorm();
+  bound += covariance.trace();
+  bound_variance += 2.0 * (covariance * covariance).trace();
+}
+
 void AccuracyTally::add(const Calibration& truth, const Calibration& estimate,
                         const Bound& bound, double predicted_deg) {
   ++trials_;
-  const internal::Vector9d error = theta_of(estimate) - theta_of(truth);
+  const internal::Vector9d theta_error = theta_of(estimate) - theta_of(truth);
   const double direction_deg = internal::direction_error_deg(truth, estimate);
-  if (!error.allFinite() || !std::isfinite(direction_deg) || !bound.ok) {
+  if (!theta_error.allFinite() || !std::isfinite(direction_deg) || !bound.ok ||
+      !estimate.soft_iron.allFinite() || !estimate.offset.allFinite()) {
     ++non_finite_;
     return;
   }
-  const internal::Matrix9d& sigma = bound.theta_covariance;
-  squared_error_ += error.squaredNorm();
-  bound_mse_ += sigma.trace();
-  // Var(|e|^2) = 2 tr(Sigma^2) and Var(e^T Q e) = 2 tr((Q Sigma)^2) for e ~ N(0, Sigma).
-  bound_mse_variance_ += 2.0 * (sigma * sigma).trace();
-  const internal::Matrix9d q_sigma = bound.direction_form * sigma;
+  theta_.add(theta_error, bound.theta_covariance);
+  // The truth in the bound's convention for W.
+  const Calibration reference = internal::calibration_from(
+      truth.offset, internal::shape_of(truth), bound.field_given, truth.field_strength);
+  offset_.add(estimate.offset - reference.offset,
+              bound.calibration_covariance.topLeftCorner<3, 3>());
+  soft_iron_.add(internal::upper_triangle(estimate.soft_iron) -
+                     internal::upper_triangle(reference.soft_iron),
+                 bound.calibration_covariance.bottomRightCorner<6, 6>());
+  // Var(e^T Q e) = 2 tr((Q Sigma)^2) for e ~ N(0, Sigma): the scalar analogue.
+  const internal::Matrix9d q_sigma = bound.direction_form * bound.theta_covariance;
   const double direction_rad = direction_deg * kRadiansPerDegree;
-  squared_direction_error_ += direction_rad * direction_rad;
-  bound_direction_ += q_sigma.trace();
-  bound_direction_variance_ += 2.0 * (q_sigma * q_sigma).trace();
+  direction_.squared_error += direction_rad * direction_rad;
+  direction_.bound += q_sigma.trace();
+  direction_.bound_variance += 2.0 * (q_sigma * q_sigma).trace();
   if (predicted_deg >= 0.0 && std::isfinite(predicted_deg)) {
     ++predictions_;
     squared_predicted_ += predicted_deg * predicted_deg;
   }
 }
 
-double AccuracyTally::mse_ratio() const { return squared_error_ / bound_mse_; }
-
-double AccuracyTally::direction_ratio() const {
-  return std::sqrt(squared_direction_error_ / bound_direction_);
-}
-
 double AccuracyTally::rms_direction_error_deg() const {
   const int finite = trials_ - non_finite_;
-  return finite > 0 ? std::sqrt(squared_direction_error_ / finite) / kRadiansPerDegree
+  return finite > 0 ? std::sqrt(direction_.squared_error / finite) / kRadiansPerDegree
                     : 0.0;
 }
 
 double AccuracyTally::rms_bound_direction_error_deg() const {
   const int finite = trials_ - non_finite_;
-  return finite > 0 ? std::sqrt(bound_direction_ / finite) / kRadiansPerDegree : 0.0;
+  return finite > 0 ? std::sqrt(direction_.bound / finite) / kRadiansPerDegree : 0.0;
 }
 
 double AccuracyTally::rms_predicted_deg() const {
   return predictions_ > 0 ? std::sqrt(squared_predicted_ / predictions_) : 0.0;
 }
 
-double AccuracyTally::mse_ratio_sd() const {
-  return std::sqrt(bound_mse_variance_) / bound_mse_;
-}
-
-double AccuracyTally::direction_ratio_sd() const {
-  // direction_ratio = sqrt(X / E X): to first order its sd is half the relative sd of X.
-  return 0.5 * std::sqrt(bound_direction_variance_) / bound_direction_;
-}
-
 std::string AccuracyTally::Describe() const {
   std::ostringstream text;
+  const auto group = [&text](const char* name, const MseRatio& ratio) {
+    text << name << " ";
+    if (ratio.applies()) {
+      text << ratio.ratio() << " x (sd " << ratio.ratio_sd() << ")";
+    } else {
+      text << "fixed by the model";
+    }
+  };
   text << trials_ << " trials (" << non_finite_
-       << " non-finite): mean squared theta error " << mse_ratio()
-       << " x the CRLB (sampling sd " << mse_ratio_sd() << "); RMS direction error "
-       << rms_direction_error_deg() << " deg = " << direction_ratio() << " x the bound's "
-       << rms_bound_direction_error_deg() << " deg (sampling sd " << direction_ratio_sd()
-       << ")";
+       << " non-finite); mean squared error / CRLB: ";
+  group("offset", offset_);
+  text << ", ";
+  group("soft iron", soft_iron_);
+  text << ", ";
+  group("theta", theta_);
+  text << "; RMS direction error " << rms_direction_error_deg()
+       << " deg = " << direction_ratio() << " x the bound's "
+       << rms_bound_direction_error_deg() << " deg (sd " << direction_ratio_sd() << ")";
   if (predictions_ > 0) text << "; RMS predicted " << rms_predicted_deg() << " deg";
   return text.str();
 }
 
 ::testing::AssertionResult WithinBound(const AccuracyTally& tally, double factor) {
   if (tally.trials() == 0) return ::testing::AssertionFailure() << "no trials";
-  if (tally.non_finite() > 0 || !(tally.mse_ratio() <= factor) ||
+  const bool soft_iron_ok =
+      !tally.soft_iron().applies() || tally.soft_iron().ratio() <= factor;
+  if (tally.non_finite() > 0 || !(tally.offset().ratio() <= factor) || !soft_iron_ok ||
       !(tally.direction_ratio() <= factor)) {
     return ::testing::AssertionFailure() << tally.Describe() << "; limit " << factor;
   }

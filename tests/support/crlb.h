@@ -20,7 +20,7 @@
 //     tally.add(simulation.truth, summary.calibration, bound,
 //               summary.predicted_heading_error_deg);
 //   }
-//   EXPECT_TRUE(test_support::WithinBound(tally, 1.15));
+//   EXPECT_TRUE(test_support::WithinBound(tally, 1.15)) << tally.Describe();
 //   EXPECT_TRUE(test_support::PredictionMatches(tally, 1.5));
 //
 // Statistics to keep in mind when choosing a factor: even an efficient estimator's mean
@@ -37,6 +37,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
+#include <cmath>
 #include <string>
 
 #include "magcal/calibration.h"
@@ -63,6 +64,8 @@ struct Bound {
   // The bound-implied RMS angle between calibrated and true field direction over the
   // sphere (internal::predicted_direction_error_deg at the CRLB), degrees.
   double direction_error_deg = 0.0;
+  // The convention of calibration_covariance: W normalised or W = F M^-1 with F given.
+  bool field_given = false;
   // Q with direction error^2 = dtheta^T Q dtheta (rad^2), for the statistics below.
   internal::Matrix9d direction_form = internal::Matrix9d::Zero();
 };
@@ -92,48 +95,73 @@ internal::Vector9d theta_of(const Calibration& calibration);
 void ExpectRecovers(const Calibration& truth, const Calibration& estimate,
                     const Bound& bound, double sigmas = 5.0);
 
-// Accumulates trials for the suite-level claims.
+// Mean squared error of one group of parameters over trials, against the bound.
+struct MseRatio {
+  double squared_error = 0.0;   // sum over trials of |error|^2
+  double bound = 0.0;           // sum over trials of trace(Sigma): the bound's share
+  double bound_variance = 0.0;  // sum of Var(|e|^2) = 2 tr(Sigma^2) for e ~ N(0, Sigma)
+
+  void add(const Eigen::Ref<const Eigen::VectorXd>& error,
+           const Eigen::Ref<const Eigen::MatrixXd>& covariance);
+  // False when the bound is zero (the model fixes these parameters): nothing to compare.
+  bool applies() const { return bound > 0.0; }
+  // squared_error / bound: 1 for an efficient unbiased estimator.
+  double ratio() const { return squared_error / bound; }
+  // The standard deviation ratio() would show for an efficient unbiased estimator with
+  // Gaussian errors over these trials: sampling noise, not bias.
+  double ratio_sd() const { return std::sqrt(bound_variance) / bound; }
+};
+
+// Accumulates trials for the suite-level claims. The groups:
+//   offset     b, raw units;
+//   soft_iron  W upper 6, in the convention of the bound (normalised det W = 1, or W = F
+//              M^-1 with the given field), the truth converted to it;
+//   theta      (b, M upper 6), raw units: includes the radius, so the ML fit's curvature
+//              bias sigma^2 / r shows here (docs/bound.md) and not in the other groups
+//              when W is normalised;
+//   direction  the squared direction error over the sphere (rad^2) against trace(Q
+//   Sigma).
 class AccuracyTally {
  public:
   // Adds one trial. predicted_deg: the fit's predicted_heading_error_deg (< 0: none).
-  // A non-finite estimate counts in non_finite() and adds nothing else.
+  // A non-finite estimate (or a bound that is not ok) counts in non_finite() and adds
+  // nothing else.
   void add(const Calibration& truth, const Calibration& estimate, const Bound& bound,
            double predicted_deg = -1.0);
 
   int trials() const { return trials_; }
   int non_finite() const { return non_finite_; }
-  // sum |theta error|^2 / sum bound.theta_mse: 1 for an efficient unbiased estimator.
-  double mse_ratio() const;
-  // sqrt(sum direction_error^2 / sum bound.direction_error^2): RMS heading error over
-  // the bound-implied one.
-  double direction_ratio() const;
+  const MseRatio& offset() const { return offset_; }
+  const MseRatio& soft_iron() const { return soft_iron_; }
+  const MseRatio& theta() const { return theta_; }
+  const MseRatio& direction() const { return direction_; }
+
+  // theta().ratio() and its sampling sd.
+  double mse_ratio() const { return theta_.ratio(); }
+  double mse_ratio_sd() const { return theta_.ratio_sd(); }
+  // sqrt(direction().ratio()): RMS heading error over the bound-implied one, and its
+  // sampling sd (to first order half the relative sd of the mean square).
+  double direction_ratio() const { return std::sqrt(direction_.ratio()); }
+  double direction_ratio_sd() const { return 0.5 * direction_.ratio_sd(); }
   // Observed and bound-implied RMS direction error over the trials, degrees.
   double rms_direction_error_deg() const;
   double rms_bound_direction_error_deg() const;
   // RMS of the fit's predicted heading error over the trials (0 when none was added).
   double rms_predicted_deg() const;
-  // Standard deviation of mse_ratio() and of direction_ratio() that an efficient
-  // unbiased estimator with Gaussian errors would show over these trials (sampling
-  // noise, not bias): the statistical resolution of a 1.15 x claim.
-  double mse_ratio_sd() const;
-  double direction_ratio_sd() const;
   std::string Describe() const;
 
  private:
   int trials_ = 0;
   int non_finite_ = 0;
   int predictions_ = 0;
-  double squared_error_ = 0.0;
-  double bound_mse_ = 0.0;
-  double bound_mse_variance_ = 0.0;
-  double squared_direction_error_ = 0.0;  // rad^2
-  double bound_direction_ = 0.0;          // rad^2
-  double bound_direction_variance_ = 0.0;
+  MseRatio offset_, soft_iron_, theta_, direction_;
   double squared_predicted_ = 0.0;  // deg^2
 };
 
-// No non-finite trial, mse_ratio() <= factor and direction_ratio() <= factor; the
-// message gives both ratios with their sampling standard deviations.
+// No non-finite trial, and the offset, soft-iron (where the model frees it) and
+// direction ratios are all <= factor: the "(b, W-sym) within 1.15 x the bound"
+// and "RMS heading error within 1.15 x the bound-implied one". The message gives every
+// ratio with its sampling standard deviation. theta's ratio is reported, not checked.
 ::testing::AssertionResult WithinBound(const AccuracyTally& tally, double factor);
 // The fit's predicted heading error agrees with the observed RMS within `factor` either
 // way (observed / predicted in [1 / factor, factor]).

@@ -45,8 +45,9 @@ struct FitOptions {
   Model model = Model::kSymmetric;
   // Huber keeps full efficiency on Gaussian noise and bounds the pull of outlier bursts.
   Loss loss = Loss::kHuber;
-  // Robust loss scale in the input's units. <= 0: 2 x the noise sigma estimated by a
-  // first, non-robust pass (Huber at 2 sigma loses about 5 % efficiency on clean data).
+  // Robust loss scale in the input's units. <= 0: 2 x the noise sigma estimated robustly
+  // (1.4826 x the median distance) from the algebraic fit, re-estimated after the robust
+  // fit (Huber at 2 sigma loses about 1 % of variance on clean data).
   double loss_scale = 0.0;
   // Local field strength in the units the user wants h in (e.g. 48.5 uT). Unset: W is
   // normalised to det(W) = 1 and field_strength is the fitted radius in raw units.
@@ -115,8 +116,10 @@ struct FitSummary {
   // Noise sigma estimated from the geometric residuals, input units.
   double noise_sigma = 0.0;
 
-  // Samples the robust loss downweighted (residual beyond the loss scale): column
-  // indices into the input, and the scale used (input units).
+  // Outliers (robust losses only): samples farther than 4 noise sigmas from the fitted
+  // ellipsoid, as column indices into the input. When there are more than Gaussian noise
+  // explains, they are left out of the final fit. loss_scale: the scale used (input
+  // units; 0 for Loss::kNone).
   std::vector<std::int64_t> outlier_indices;
   double loss_scale = 0.0;
 

@@ -12,7 +12,9 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <random>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -335,6 +337,9 @@ std::vector<BadInput> BadInputs() {
              }()),
        {}},
       {"output file exists", write(good), {"-o", "EXISTING"}},
+      {"--apply, asymmetric soft_iron", write(good), {"--apply", "ASYMMETRIC"}},
+      {"--apply, newer format version", write(good), {"--apply", "NEWER"}},
+      {"--apply, not JSON", write(good), {"--apply", "NOTJSON"}},
   };
   return cases;
 }
@@ -350,7 +355,9 @@ std::string TableRow(const std::string& a, const std::string& b, const std::stri
 
 TEST_F(MagcalFitTest, ReadmeBadInputsTableIsTrue) {
   std::vector<std::string> generated = {
-      TableRow("input", "exit", "message on stderr (FILE is the input path)"),
+      TableRow(
+          "input", "exit",
+          "message on stderr (FILE: the input, OUT: the -o file, CAL: the --apply file)"),
       "|---|---|---|"};
   for (const BadInput& c : BadInputs()) {
     const fs::path input = Path("input.csv");
@@ -358,13 +365,32 @@ TEST_F(MagcalFitTest, ReadmeBadInputsTableIsTrue) {
     c.make(input);
     const fs::path existing = Path("existing.json");
     Spit(existing, "{}");
+    // Calibration files for --apply, each wrong in one way.
+    const std::string good_cal =
+        R"({"format": "magcal-calibration/1", "offset": [1, 2, 3],
+      "soft_iron": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "field_strength": 50})";
+    const std::map<std::string, std::string> calibrations = {
+        {"ASYMMETRIC",
+         std::regex_replace(good_cal, std::regex(R"(\[\[1, 0, 0\])"), "[[1, 0.5, 0]")},
+        {"NEWER",
+         std::regex_replace(good_cal, std::regex("calibration/1"), "calibration/2")},
+        {"NOTJSON", "offset = 1, 2, 3\n"}};
     std::vector<std::string> args = {input.string()};
-    for (std::string a : c.extra_args)
-      args.push_back(a == "EXISTING" ? existing.string() : a);
+    for (std::string a : c.extra_args) {
+      if (a == "EXISTING") {
+        a = existing.string();
+      } else if (calibrations.count(a) != 0) {
+        Spit(Path("cal.json"), calibrations.at(a));
+        a = Path("cal.json").string();
+      }
+      args.push_back(a);
+    }
     const RunResult r = Run(args);
     std::string first = r.err.substr(0, r.err.find('\n'));
-    for (const auto& [from, to] : {std::pair{input.string(), std::string("FILE")},
-                                   std::pair{existing.string(), std::string("OUT")}}) {
+    for (const auto& [from, to] :
+         {std::pair{input.string(), std::string("FILE")},
+          std::pair{existing.string(), std::string("OUT")},
+          std::pair{Path("cal.json").string(), std::string("CAL")}}) {
       for (std::size_t at; (at = first.find(from)) != std::string::npos;) {
         first.replace(at, from.size(), to);
       }

@@ -2,8 +2,12 @@
 //
 //   magcal_sim -o sample.csv                      thesis-like MPU-9250 sample, 14326
 //   lines magcal_sim --trajectory upper-hemisphere --samples 2000 --seed 7 -o hemi.csv
+//   magcal_sim --pty --rate 100 --fault-rate 0.01  a simulated device on a
+//   pseudo-terminal
+//                                                  (pty_device.h; keys inject faults)
 //
-// Exit codes: 0 written; 1 the output could not be written; 3 bad usage.
+// Exit codes: 0 written (or, with --pty, streamed until the end or a signal); 1 the
+// output could not be written or the pty could not be set up; 3 bad usage.
 #include <CLI/CLI.hpp>
 #include <cerrno>
 #include <cmath>
@@ -14,6 +18,7 @@
 
 #include "magcal/simulate.h"
 #include "magcal/version.h"
+#include "pty_device.h"
 
 namespace {
 
@@ -32,6 +37,16 @@ struct Flags {
   std::vector<double> semi_axes;
   std::vector<double> rotation_deg;
   double field = 0.0;
+  // --pty mode
+  bool pty = false;
+  std::string protocol = "framed";
+  std::vector<std::string> faults;
+  double fault_rate = 0.0;
+  bool no_wait = false;
+  bool stay_open = false;
+  bool drop_when_full = false;
+  std::string record;
+  std::uint32_t first_seq = 0;
 };
 
 // Writes the samples as CSV. "thesis" style is the thesis logger's MagX,MagY,MagZ lines;
@@ -64,6 +79,62 @@ bool write_csv(std::FILE* out, const magcal::Simulation& simulation,
     }
   }
   return std::ferror(out) == 0;
+}
+
+// --pty: the simulated device (pty_device.h). Returns the exit code.
+int run_pty(const Flags& flags, const magcal::SimulationOptions& simulation,
+            bool samples_given) {
+  magcal::sim::PtyOptions options;
+  options.simulation = simulation;
+  options.rate_hz = simulation.rate_hz;
+  options.samples = samples_given ? simulation.samples : 0;
+  options.protocol = flags.protocol == "plain" ? magcal::sim::LineProtocol::kPlain
+                                               : magcal::sim::LineProtocol::kFramed;
+  options.fault_rate = flags.fault_rate;
+  options.wait_for_reader = !flags.no_wait;
+  options.hang_up_at_end = !flags.stay_open;
+  options.drop_when_full = flags.drop_when_full;
+  options.record_path = flags.record;
+  options.force = flags.force;
+  options.first_seq = flags.first_seq;
+  for (const std::string& text : flags.faults) {
+    magcal::sim::ScheduledFault fault;
+    std::string error;
+    if (!magcal::sim::parse_scheduled_fault(text, &fault, &error)) {
+      std::fprintf(stderr, "magcal_sim: %s\n", error.c_str());
+      return kExitUsage;
+    }
+    options.faults.push_back(fault);
+  }
+  if (flags.output != "-") {
+    std::fprintf(stderr,
+                 "magcal_sim: --pty streams to the pty; use --record to keep a copy\n");
+    return kExitUsage;
+  }
+  magcal::sim::PtyReport report;
+  std::string error;
+  const int status = magcal::sim::run_pty_device(options, stdout, &report, &error);
+  if (status != 0) {
+    std::fprintf(stderr, "magcal_sim: %s\n", error.c_str());
+    return kExitOutputError;
+  }
+  std::string faults;
+  for (int k = 0; k < static_cast<int>(magcal::sim::FaultKind::kCount); ++k) {
+    if (report.faults[static_cast<size_t>(k)] == 0) continue;
+    faults +=
+        (faults.empty() ? "" : ", ") +
+        std::string(magcal::sim::to_string(static_cast<magcal::sim::FaultKind>(k))) +
+        " " + std::to_string(report.faults[static_cast<size_t>(k)]);
+  }
+  std::fprintf(stderr,
+               "magcal_sim: sent %lld samples in %.1f s; faults: %s; dropped (reader too "
+               "slow) %lld, waited for the reader %lld times (longest %.3f s); %s\n",
+               static_cast<long long>(report.samples_sent), report.elapsed_s,
+               faults.empty() ? "none" : faults.c_str(),
+               static_cast<long long>(report.dropped_full),
+               static_cast<long long>(report.waits_full), report.longest_wait_s,
+               report.message.c_str());
+  return kExitOk;
 }
 
 }  // namespace
@@ -144,6 +215,33 @@ int main(int argc, char** argv) {
   rotation->needs(offset);
   field->needs(offset);
 
+  auto* pty =
+      app.add_option_group("simulated device", "--pty: stream on a pseudo-terminal");
+  pty->add_flag(
+      "--pty", flags.pty,
+      "Open a pseudo-terminal, print its path, stream samples at --rate (keys: g "
+      "garbage, l long, c checksum, d drop, p partial, v bad value, m message, h "
+      "hang up, q quit)");
+  pty->add_option("--protocol", flags.protocol, "plain: x,y,z; framed: $MAG,seq,x,y,z*HH")
+      ->check(CLI::IsMember({"plain", "framed"}))
+      ->capture_default_str();
+  pty->add_option(
+      "--fault", flags.faults,
+      "KIND@INDEX[:COUNT]: inject before sample INDEX (garbage, long, checksum, "
+      "drop, partial, value, message, hangup); repeatable");
+  pty->add_option("--fault-rate", flags.fault_rate,
+                  "Probability per sample of a random fault")
+      ->check(CLI::Range(0.0, 1.0));
+  pty->add_flag("--no-wait", flags.no_wait,
+                "Stream at once, not when a reader opens the pty");
+  pty->add_flag("--stay-open", flags.stay_open,
+                "After the last sample stay open (idle) instead of hanging up");
+  pty->add_flag("--drop-when-full", flags.drop_when_full,
+                "Drop lines the reader is too slow to take (else wait for it)");
+  pty->add_option("--record", flags.record,
+                  "CSV seq,x,y,z of every sample line sent intact, values as sent");
+  pty->add_option("--seq-start", flags.first_seq, "First framed sequence number");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {
@@ -163,6 +261,8 @@ int main(int argc, char** argv) {
     options.truth.raw_units = "uT";
     options.truth.field_units = "uT";
   }
+
+  if (flags.pty) return run_pty(flags, options, app.count("--samples") > 0);
 
   const magcal::Simulation simulation = magcal::simulate(options);
 

@@ -1,0 +1,514 @@
+#include "logger.h"
+
+#include <fcntl.h>
+#include <poll.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cstring>
+#include <ctime>
+#include <vector>
+
+#include "monitor.h"
+
+namespace magcal::logger {
+
+// ---- LineSplitter -------------------------------------------------------------------
+
+LineSplitter::LineSplitter(std::size_t max_line) : max_line_(max_line) {
+  line_.reserve(max_line + 2);
+}
+
+std::size_t LineSplitter::feed(const char* data, std::size_t size,
+                               const LineHandler& on_line, const bool* stop) {
+  std::size_t i = 0;
+  while (i < size) {
+    if (stop != nullptr && *stop) break;
+    const char* newline = static_cast<const char*>(std::memchr(data + i, '\n', size - i));
+    const std::size_t end =
+        newline == nullptr ? size : static_cast<std::size_t>(newline - data);
+    // Keep up to max_line + 1 bytes (room for a '\r'); beyond that the line is too long
+    // whatever comes next.
+    const std::size_t room =
+        max_line_ + 1 > line_.size() ? max_line_ + 1 - line_.size() : 0;
+    const std::size_t take = std::min(room, end - i);
+    line_.append(data + i, take);
+    if (end - i > take) too_long_ = true;
+    pending_bytes_ += end - i;
+    i = end;
+    if (newline == nullptr) break;
+    ++i;  // the '\n'
+    const bool too_long = too_long_;
+    std::string line;
+    line.swap(line_);
+    line_.reserve(max_line_ + 2);
+    too_long_ = false;
+    pending_bytes_ = 0;
+    on_line(line, too_long);
+  }
+  return i;
+}
+
+// ---- SequenceTracker ----------------------------------------------------------------
+
+std::uint32_t SequenceTracker::observe(std::uint32_t seq) {
+  std::uint32_t missing = 0;
+  if (has_last_) {
+    const std::uint32_t step = seq - last_;  // wraps: 0 -> 1 after 4294967295 is 1
+    if (step == 0 || step > 0x80000000u) {
+      ++restarts_;  // repeated or backwards: the device restarted its count
+    } else if (step > 1) {
+      missing = step - 1;
+      missing_ += missing;
+      ++gaps_;
+    }
+  }
+  has_last_ = true;
+  last_ = seq;
+  return missing;
+}
+
+// ---- Counts -------------------------------------------------------------------------
+
+const char* to_string(BadReason reason) {
+  switch (reason) {
+    case BadReason::kGarbage:
+      return "garbage";
+    case BadReason::kBadChecksum:
+      return "bad checksum";
+    case BadReason::kBadValue:
+      return "bad value";
+    case BadReason::kTooLong:
+      return "too long";
+    case BadReason::kPartial:
+      return "partial";
+    case BadReason::kCount:
+      break;
+  }
+  return "unknown";
+}
+
+std::int64_t LineCounts::bad_total() const {
+  std::int64_t total = 0;
+  for (const std::int64_t count : bad) total += count;
+  return total;
+}
+
+std::string LineCounts::bad_text() const {
+  std::string text;
+  for (int i = 0; i < static_cast<int>(BadReason::kCount); ++i) {
+    if (bad[i] == 0) continue;
+    if (!text.empty()) text += ", ";
+    text += to_string(static_cast<BadReason>(i));
+    text += ' ';
+    text += std::to_string(bad[i]);
+  }
+  return text.empty() ? "none" : text;
+}
+
+// ---- CsvWriter ----------------------------------------------------------------------
+
+CsvWriter::~CsvWriter() {
+  std::string ignored;
+  close(&ignored);
+}
+
+bool CsvWriter::open(const std::string& path, bool force, std::string* error) {
+  // O_EXCL: never replace a recording without --force, even one created since we
+  // checked.
+  const int flags = O_WRONLY | O_CREAT | O_CLOEXEC | (force ? O_TRUNC : O_EXCL);
+  const int fd = ::open(path.c_str(), flags, 0644);
+  if (fd < 0) {
+    const int e = errno;
+    *error = e == EEXIST ? path + " exists; use --force to overwrite it"
+                         : "cannot create " + path + ": " + std::strerror(e);
+    return false;
+  }
+  file_ = fdopen(fd, "w");
+  if (file_ == nullptr) {
+    *error = "cannot open " + path + ": " + std::strerror(errno);
+    ::close(fd);
+    return false;
+  }
+  std::setvbuf(file_, nullptr, _IOFBF, 1 << 16);
+  path_ = path;
+  return true;
+}
+
+void CsvWriter::write_comment(std::string_view text) {
+  if (file_ == nullptr) return;
+  std::string line = "# ";
+  line += text;
+  line += '\n';
+  if (std::fwrite(line.data(), 1, line.size(), file_) != line.size() && !failed_) {
+    failed_ = true;
+    write_errno_ = errno;
+  }
+  dirty_ = true;
+}
+
+void CsvWriter::write_sample(double time_s, const magcal_sample& sample) {
+  if (file_ == nullptr) return;
+  if (!header_written_) {
+    has_seq_column_ = sample.has_seq != 0;
+    const std::string suffix = units_.empty() ? "" : "_" + units_;
+    std::string header = "t_s,mag_x" + suffix + ",mag_y" + suffix + ",mag_z" + suffix;
+    if (has_seq_column_) header += ",seq";
+    header += '\n';
+    std::fputs(header.c_str(), file_);
+    header_written_ = true;
+  }
+  char row[160];
+  char* p = row;
+  char* const end = row + sizeof row;
+  // Microseconds: the host clock's useful resolution for USB serial.
+  std::to_chars_result result =
+      std::to_chars(p, end, time_s, std::chars_format::fixed, 6);
+  p = result.ptr;
+  for (const float value : {sample.x, sample.y, sample.z}) {
+    *p++ = ',';
+    p = std::to_chars(p, end, value).ptr;  // shortest text that reads back exactly
+  }
+  if (has_seq_column_) {
+    *p++ = ',';
+    // A plain line in a framed stream has no sequence number: the field stays empty.
+    if (sample.has_seq) p = std::to_chars(p, end, sample.seq).ptr;
+  }
+  *p++ = '\n';
+  const std::size_t length = static_cast<std::size_t>(p - row);
+  if (std::fwrite(row, 1, length, file_) != length && !failed_) {
+    failed_ = true;
+    write_errno_ = errno;
+  }
+  dirty_ = true;
+}
+
+void CsvWriter::flush_if_due(double now_s, double period_s) {
+  if (file_ == nullptr || !dirty_ || now_s - last_flush_s_ < period_s) return;
+  if (std::fflush(file_) != 0 && !failed_) {
+    failed_ = true;
+    write_errno_ = errno;
+  }
+  last_flush_s_ = now_s;
+  dirty_ = false;
+}
+
+bool CsvWriter::close(std::string* error) {
+  if (file_ == nullptr) return true;
+  bool ok = !failed_;
+  int e = write_errno_;
+  if (std::fflush(file_) != 0 && ok) {
+    ok = false;
+    e = errno;
+  }
+  if (fsync(fileno(file_)) != 0 && ok && errno != EINVAL) {  // EINVAL: /dev/stdout...
+    ok = false;
+    e = errno;
+  }
+  if (std::fclose(file_) != 0 && ok) {
+    ok = false;
+    e = errno;
+  }
+  file_ = nullptr;
+  // The new directory entry survives a power cut only once the folder is synced.
+  const std::size_t slash = path_.rfind('/');
+  const std::string folder =
+      slash == std::string::npos ? "." : path_.substr(0, slash + 1);
+  const int folder_fd = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (folder_fd >= 0) {
+    fsync(folder_fd);
+    ::close(folder_fd);
+  }
+  if (!ok) *error = "writing " + path_ + " failed: " + std::strerror(e);
+  return ok;
+}
+
+// ---- The reading loop ---------------------------------------------------------------
+
+const char* to_string(StopReason reason) {
+  switch (reason) {
+    case StopReason::kSamples:
+      return "--samples reached";
+    case StopReason::kDuration:
+      return "--duration elapsed";
+    case StopReason::kCoverage:
+      return "--until-coverage reached";
+    case StopReason::kSignal:
+      return "interrupted";
+    case StopReason::kHangUp:
+      return "device hung up";
+    case StopReason::kReadError:
+      return "read error";
+    case StopReason::kWriteError:
+      return "write error";
+  }
+  return "unknown";
+}
+
+std::string excerpt(std::string_view line, std::size_t max) {
+  std::string text;
+  for (const char c : line) {
+    if (text.size() >= max) {
+      text += "...";
+      break;
+    }
+    const unsigned char byte = static_cast<unsigned char>(c);
+    if (byte >= 0x20 && byte < 0x7F) {
+      text += c;
+    } else {
+      static const char kHex[] = "0123456789abcdef";
+      text += "\\x";
+      text += kHex[byte >> 4];
+      text += kHex[byte & 0xF];
+    }
+  }
+  return text;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+BadReason reason_for(magcal_line_kind kind) {
+  switch (kind) {
+    case MAGCAL_LINE_BAD_CHECKSUM:
+      return BadReason::kBadChecksum;
+    case MAGCAL_LINE_BAD_VALUE:
+      return BadReason::kBadValue;
+    case MAGCAL_LINE_TOO_LONG:
+      return BadReason::kTooLong;
+    case MAGCAL_LINE_PARTIAL:
+      return BadReason::kPartial;
+    default:
+      return BadReason::kGarbage;
+  }
+}
+
+class Session {
+ public:
+  Session(const LoggerOptions& options, CsvWriter* csv, Monitor* monitor)
+      : options_(options), csv_(csv), monitor_(monitor), start_(Clock::now()) {}
+
+  // Handles one line; sets stop_ when --samples is reached.
+  void on_line(std::string_view line, bool too_long, double time_s) {
+    ++counts_.lines;
+    const bool first = counts_.lines == 1;
+    magcal_sample sample{};
+    const magcal_line_kind kind =
+        too_long ? MAGCAL_LINE_TOO_LONG
+                 : magcal_protocol_parse(line.data(), line.size(), &sample);
+    switch (kind) {
+      case MAGCAL_LINE_SAMPLE:
+        if (sample.has_seq) {
+          const std::uint32_t missing = sequence_.observe(sample.seq);
+          if (missing > 0 && options_.verbose) {
+            report("line " + std::to_string(counts_.lines) + ": sequence gap, " +
+                   std::to_string(missing) + " sample(s) missing before seq " +
+                   std::to_string(sample.seq));
+          }
+        }
+        csv_->write_sample(time_s, sample);
+        ++counts_.samples;
+        batch_.emplace_back(sample.x, sample.y, sample.z);
+        if (options_.max_samples > 0 && counts_.samples >= options_.max_samples) {
+          stop_ = true;
+          reason_ = StopReason::kSamples;
+        }
+        return;
+      case MAGCAL_LINE_MESSAGE: {
+        ++counts_.messages;
+        std::string_view text = line;
+        while (!text.empty() && (text.back() == '\r')) text.remove_suffix(1);
+        const std::string shown = excerpt(text, MAGCAL_PROTOCOL_MAX_LINE);
+        csv_->write_comment("device: " + shown.substr(shown.find('#') + 1));
+        post("device: " + shown);
+        return;
+      }
+      case MAGCAL_LINE_EMPTY:
+        ++counts_.empty;
+        return;
+      default:
+        break;
+    }
+    // The port may have been opened in the middle of a line: an invalid first line is
+    // most likely the tail of one, so it counts as partial.
+    const BadReason reason = first ? BadReason::kPartial : reason_for(kind);
+    ++counts_.bad[static_cast<int>(reason)];
+    if (options_.verbose) {
+      report("line " + std::to_string(counts_.lines) + ": " + to_string(reason) +
+             (first && reason_for(kind) != BadReason::kPartial ? " (first line, joined "
+                                                                 "mid-line)"
+                                                               : "") +
+             ": \"" + excerpt(line) + "\"");
+    }
+  }
+
+  // Bytes left without '\n' when the stream ended: a partial line.
+  void on_unterminated(std::string_view start, std::size_t bytes) {
+    if (bytes == 0) return;
+    ++counts_.lines;
+    ++counts_.bad[static_cast<int>(BadReason::kPartial)];
+    if (options_.verbose) {
+      report("line " + std::to_string(counts_.lines) + ": partial (" +
+             std::to_string(bytes) + " bytes without a line end at the end): \"" +
+             excerpt(start) + "\"");
+    }
+  }
+
+  // After each chunk: hand the samples and counts to the monitor, flush when due.
+  void publish() {
+    counts_.seq_missing = sequence_.missing();
+    counts_.seq_gaps = sequence_.gaps();
+    counts_.seq_restarts = sequence_.restarts();
+    const double now = elapsed();
+    if (monitor_ != nullptr) {
+      monitor_->add(batch_, counts_, now);
+      for (std::string& message : messages_) monitor_->post(std::move(message));
+    }
+    batch_.clear();
+    messages_.clear();
+    csv_->flush_if_due(now, options_.flush_period_s);
+  }
+
+  double elapsed() const { return seconds_since(start_); }
+  bool stop() const { return stop_; }
+  const bool* stop_flag() const { return &stop_; }
+  void request_stop(StopReason reason) {
+    if (!stop_) {
+      stop_ = true;
+      reason_ = reason;
+    }
+  }
+  StopReason reason() const { return reason_; }
+  LineCounts& counts() { return counts_; }
+
+ private:
+  void report(std::string text) { messages_.push_back(std::move(text)); }
+  void post(std::string text) { messages_.push_back(std::move(text)); }
+
+  const LoggerOptions& options_;
+  CsvWriter* csv_;
+  Monitor* monitor_;
+  Clock::time_point start_;
+  LineCounts counts_;
+  SequenceTracker sequence_;
+  std::vector<Eigen::Vector3f> batch_;
+  std::vector<std::string> messages_;
+  bool stop_ = false;
+  StopReason reason_ = StopReason::kHangUp;
+};
+
+}  // namespace
+
+LoggerResult run_logger(int port_fd, int wake_fd, const volatile int* signal_received,
+                        const LoggerOptions& options, CsvWriter* csv, Monitor* monitor) {
+  Session session(options, csv, monitor);
+  LineSplitter splitter;
+  LoggerResult result;
+  std::vector<char> buffer(1 << 16);
+  bool port_done = false;  // EOF, EIO or hang-up: nothing more will come
+
+  // Reads what the port holds now and processes every complete line. Returns false
+  // when the port is finished.
+  auto read_available = [&]() {
+    for (;;) {
+      const ssize_t n = read(port_fd, buffer.data(), buffer.size());
+      if (n > 0) {
+        session.counts().bytes += n;
+        const double time_s = session.elapsed();
+        splitter.feed(
+            buffer.data(), static_cast<std::size_t>(n),
+            [&](std::string_view line, bool too_long) {
+              session.on_line(line, too_long, time_s);
+            },
+            session.stop_flag());
+        session.publish();
+        if (session.stop()) return true;  // --samples: the rest is not wanted
+        if (static_cast<std::size_t>(n) < buffer.size()) return true;
+        continue;
+      }
+      if (n == 0) {
+        result.message = "device hung up (end of file)";
+        return false;
+      }
+      if (errno == EINTR) continue;
+      if (errno == EAGAIN || errno == EWOULDBLOCK) return true;
+      if (errno == EIO) {
+        result.message = "device hung up (I/O error: unplugged?)";
+      } else {
+        result.message = std::string("read error: ") + std::strerror(errno);
+        session.request_stop(StopReason::kReadError);
+      }
+      return false;
+    }
+  };
+
+  while (!session.stop()) {
+    if (*signal_received != 0) {
+      // What already arrived is part of the recording: drain it first.
+      if (!read_available()) port_done = true;
+      session.request_stop(StopReason::kSignal);
+      break;
+    }
+    if (monitor != nullptr && monitor->coverage_reached()) {
+      session.request_stop(StopReason::kCoverage);
+      break;
+    }
+    double timeout_s = options.poll_period_s;
+    if (options.duration_s > 0.0) {
+      const double left = options.duration_s - session.elapsed();
+      if (left <= 0.0) {
+        session.request_stop(StopReason::kDuration);
+        break;
+      }
+      timeout_s = std::min(timeout_s, left);
+    }
+    pollfd fds[2] = {{port_fd, POLLIN, 0}, {wake_fd, POLLIN, 0}};
+    const int ready =
+        poll(fds, wake_fd >= 0 ? 2 : 1, static_cast<int>(timeout_s * 1000.0) + 1);
+    if (ready < 0 && errno != EINTR) {
+      result.message = std::string("poll failed: ") + std::strerror(errno);
+      session.request_stop(StopReason::kReadError);
+      break;
+    }
+    if (wake_fd >= 0 && (fds[1].revents & POLLIN)) {
+      char drain[64];
+      while (read(wake_fd, drain, sizeof drain) > 0) {
+      }
+    }
+    if (ready > 0 && (fds[0].revents & (POLLIN | POLLHUP | POLLERR))) {
+      if (!read_available()) {
+        port_done = true;
+        session.request_stop(StopReason::kHangUp);
+        break;
+      }
+    }
+    if (csv->failed()) {
+      session.request_stop(StopReason::kWriteError);
+      break;
+    }
+    session.publish();
+  }
+  if (port_done) {
+    // The device went away in the middle of a line. (A stop we chose, a signal or a
+    // limit, cuts no line on the wire: an unfinished one then is simply not logged.)
+    session.on_unterminated(splitter.pending(), splitter.pending_bytes());
+  }
+  session.publish();
+  if (csv->failed()) session.request_stop(StopReason::kWriteError);
+  result.reason = session.reason();
+  if (result.reason == StopReason::kWriteError && result.message.empty()) {
+    result.message = "writing " + csv->path() + " failed";
+  }
+  result.counts = session.counts();
+  result.elapsed_s = session.elapsed();
+  return result;
+}
+
+}  // namespace magcal::logger

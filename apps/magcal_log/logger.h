@@ -1,0 +1,177 @@
+// magcal_log's reading side: bytes from the port -> lines -> parsed samples -> CSV rows.
+//
+// Everything here runs on the reading thread and never waits for anything but the
+// port and the output file: status, coverage and fits run on the Monitor's thread
+// (monitor.h), which receives copies of the samples.
+#ifndef MAGCAL_APPS_MAGCAL_LOG_LOGGER_H_
+#define MAGCAL_APPS_MAGCAL_LOG_LOGGER_H_
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <string>
+#include <string_view>
+
+#include "magcal/protocol.h"
+
+namespace magcal::logger {
+
+class Monitor;
+
+// Splits a byte stream into lines at '\n'. A line longer than max_line bytes (a '\r'
+// before the '\n' not counted) is not buffered whole: its first bytes are kept for the
+// report and the rest discarded up to the next '\n'.
+class LineSplitter {
+ public:
+  // on_line(line, too_long): line without its '\n' (with any '\r'); when too_long, only
+  // the line's first bytes.
+  using LineHandler = std::function<void(std::string_view line, bool too_long)>;
+
+  explicit LineSplitter(std::size_t max_line = MAGCAL_PROTOCOL_MAX_LINE);
+
+  // Feeds bytes; calls on_line for every line completed, in order. Stops early, leaving
+  // the remaining bytes unconsumed, when on_line sets *stop; returns the bytes consumed.
+  std::size_t feed(const char* data, std::size_t size, const LineHandler& on_line,
+                   const bool* stop = nullptr);
+
+  // Bytes of the unfinished line so far (all of them, counting discarded ones).
+  std::size_t pending_bytes() const { return pending_bytes_; }
+  // Its first bytes.
+  std::string_view pending() const { return line_; }
+
+ private:
+  std::size_t max_line_;
+  std::string line_;
+  std::size_t pending_bytes_ = 0;
+  bool too_long_ = false;
+};
+
+// Counts gaps in framed sequence numbers (uint32, wrapping).
+class SequenceTracker {
+ public:
+  // Records `seq`; returns the samples missing just before it (0 when consecutive).
+  std::uint32_t observe(std::uint32_t seq);
+
+  std::int64_t missing() const { return missing_; }  // samples missing in all gaps
+  std::int64_t gaps() const { return gaps_; }        // gaps of one or more samples
+  // Repeated or backward sequence numbers (a device reset): not counted as losses.
+  std::int64_t restarts() const { return restarts_; }
+
+ private:
+  bool has_last_ = false;
+  std::uint32_t last_ = 0;
+  std::int64_t missing_ = 0;
+  std::int64_t gaps_ = 0;
+  std::int64_t restarts_ = 0;
+};
+
+// Why a line was not logged as a sample; one counter each.
+enum class BadReason {
+  kGarbage,      // MAGCAL_LINE_BAD_SYNTAX
+  kBadChecksum,  // MAGCAL_LINE_BAD_CHECKSUM
+  kBadValue,     // MAGCAL_LINE_BAD_VALUE
+  kTooLong,      // longer than MAGCAL_PROTOCOL_MAX_LINE
+  kPartial,      // cut short: MAGCAL_LINE_PARTIAL, the first line when it is not valid
+                 // (the port was opened mid-line), or bytes without '\n' at the end
+  kCount
+};
+const char* to_string(BadReason reason);
+
+struct LineCounts {
+  std::int64_t lines = 0;     // lines received, terminated or not
+  std::int64_t samples = 0;   // samples written to the CSV
+  std::int64_t messages = 0;  // '#' device messages
+  std::int64_t empty = 0;     // empty lines (not an error)
+  std::array<std::int64_t, static_cast<int>(BadReason::kCount)> bad{};
+  std::int64_t seq_missing = 0;   // samples missing from the framed sequence
+  std::int64_t seq_gaps = 0;      // gaps in the framed sequence
+  std::int64_t seq_restarts = 0;  // backward or repeated sequence numbers
+  std::int64_t bytes = 0;         // bytes received
+
+  std::int64_t bad_total() const;
+  // "garbage 2, bad checksum 1" (reasons with a non-zero count), or "none".
+  std::string bad_text() const;
+};
+
+// The CSV file magcal_fit reads with no flags:
+//   # magcal_log <version>: <port> at <baud> baud, started <UTC time>
+//   t_s,mag_x,mag_y,mag_z,seq        (mag_x_<units>... when the units are known)
+//   0.010234,-12.34,5.6,-40.15,17
+// The header is written with the first sample, with the seq column when that sample is
+// framed; device messages become "# device: ..." comment lines. Values are the shortest
+// decimal text that reads back as the same float (so "5.60" sent reads back as "5.6").
+class CsvWriter {
+ public:
+  CsvWriter() = default;
+  ~CsvWriter();
+  CsvWriter(const CsvWriter&) = delete;
+  CsvWriter& operator=(const CsvWriter&) = delete;
+
+  // Creates `path`; fails if it exists unless `force`. On failure *error says why.
+  bool open(const std::string& path, bool force, std::string* error);
+  void set_units(const std::string& units) { units_ = units; }
+  void write_comment(std::string_view text);
+  void write_sample(double time_s, const magcal_sample& sample);
+  // fflush when at least `period_s` passed since the last flush; `now_s` any clock.
+  void flush_if_due(double now_s, double period_s);
+  // Flushes, fsyncs the file and its folder, closes. False with *error on failure.
+  bool close(std::string* error);
+  bool is_open() const { return file_ != nullptr; }
+  bool failed() const { return failed_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::FILE* file_ = nullptr;
+  std::string path_;
+  std::string units_;
+  bool header_written_ = false;
+  bool has_seq_column_ = false;
+  bool failed_ = false;
+  int write_errno_ = 0;
+  double last_flush_s_ = 0.0;
+  bool dirty_ = false;
+};
+
+struct LoggerOptions {
+  std::int64_t max_samples = 0;  // stop after this many samples; 0: no limit
+  double duration_s = 0.0;       // stop after this long, seconds; 0: no limit
+  bool verbose = false;          // report every bad line and every sequence gap
+  double flush_period_s = 0.5;   // at most this long between flushes (issue: <= 1 s)
+  // Poll timeout, seconds: how late a --duration stop or a flush can be. 0.1 s.
+  double poll_period_s = 0.1;
+};
+
+enum class StopReason {
+  kSamples,    // --samples reached
+  kDuration,   // --duration elapsed
+  kCoverage,   // --until-coverage reached
+  kSignal,     // SIGINT, SIGTERM or SIGHUP
+  kHangUp,     // the device went away: EOF, EIO or POLLHUP
+  kReadError,  // another read error
+  kWriteError  // the CSV could not be written
+};
+const char* to_string(StopReason reason);
+
+struct LoggerResult {
+  StopReason reason = StopReason::kHangUp;
+  std::string message;  // e.g. "read error: ..." or "device hung up (EOF)"
+  LineCounts counts;
+  double elapsed_s = 0.0;
+};
+
+// Reads `port_fd` (non-blocking) until a stop condition, writing samples to `csv` and
+// handing copies to `monitor` (may be null). `wake_fd` (may be -1) is polled too: a
+// byte there means "check the stop flags" (signals, coverage). `stop_requested` is set
+// by the signal handler. Every complete line received before the stop is processed:
+// on a signal, what the port already holds is drained first.
+LoggerResult run_logger(int port_fd, int wake_fd, const volatile int* signal_received,
+                        const LoggerOptions& options, CsvWriter* csv, Monitor* monitor);
+
+// Printable excerpt of a line for messages: control bytes as \xNN, at most `max` chars.
+std::string excerpt(std::string_view line, std::size_t max = 60);
+
+}  // namespace magcal::logger
+
+#endif  // MAGCAL_APPS_MAGCAL_LOG_LOGGER_H_

@@ -1,0 +1,217 @@
+#include "monitor.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace magcal::logger {
+
+Monitor::Monitor(MonitorOptions options) : options_(std::move(options)) {}
+
+Monitor::~Monitor() { stop(); }
+
+void Monitor::start() {
+  next_fit_ = Clock::now();
+  next_coverage_ = Clock::now();
+  thread_ = std::thread([this] { run(); });
+}
+
+void Monitor::stop() {
+  if (!thread_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stopping_ = true;
+  }
+  wake_.notify_one();
+  thread_.join();
+}
+
+void Monitor::add(const std::vector<Eigen::Vector3f>& samples, const LineCounts& counts,
+                  double elapsed_s) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  incoming_.insert(incoming_.end(), samples.begin(), samples.end());
+  counts_ = counts;
+  elapsed_s_ = elapsed_s;
+}
+
+void Monitor::post(std::string message) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    // Bounded: a flood of bad lines with --verbose must not grow without limit.
+    constexpr std::size_t kMaxQueued = 10000;
+    if (messages_.size() < kMaxQueued) messages_.push_back(std::move(message));
+  }
+  wake_.notify_one();
+}
+
+Eigen::Matrix3Xd Monitor::samples() const {
+  Eigen::Matrix3Xd raw(3, static_cast<Eigen::Index>(all_.size()));
+  for (std::size_t i = 0; i < all_.size(); ++i) {
+    raw.col(static_cast<Eigen::Index>(i)) = all_[i].cast<double>();
+  }
+  return raw;
+}
+
+Coverage Monitor::coverage_of(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                              const Calibration* calibration,
+                              const CoverageOptions& options) {
+  if (raw.cols() == 0) return compute_coverage(raw, options);
+  if (calibration != nullptr)
+    return compute_coverage(calibration->apply_batch(raw), options);
+  const Eigen::Vector3d centre =
+      0.5 * (raw.rowwise().minCoeff() + raw.rowwise().maxCoeff());
+  return compute_coverage(raw.colwise() - centre, options);
+}
+
+void Monitor::write_stderr(const std::string& text) {
+  // One write: the line is not interleaved with anything else written to stderr.
+  std::size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = write(STDERR_FILENO, text.data() + done, text.size() - done);
+    if (n <= 0) return;  // stderr gone: nothing useful to do
+    done += static_cast<std::size_t>(n);
+  }
+}
+
+void Monitor::update_coverage() {
+  const auto begin = Clock::now();
+  const Eigen::Matrix3Xd raw = samples();
+  const Calibration* calibration =
+      fit_.has_value() && fit_->ok() ? &fit_->calibration : nullptr;
+  const Coverage coverage = coverage_of(raw, calibration, options_.coverage);
+  coverage_percent_ = 100.0 * coverage.fraction;
+  coverage_hint_ = coverage.hints.empty() ? "" : coverage.hints.front();
+  if (options_.until_coverage_percent > 0.0 &&
+      coverage_percent_ >= options_.until_coverage_percent && !coverage_reached_) {
+    coverage_reached_ = true;
+    if (options_.wake_fd >= 0) {
+      const char byte = 'c';
+      [[maybe_unused]] const ssize_t n = write(options_.wake_fd, &byte, 1);
+    }
+  }
+  // At most 10 % of the time on this for a long recording.
+  const auto spent = Clock::now() - begin;
+  next_coverage_ =
+      Clock::now() +
+      std::max<Clock::duration>(
+          10 * spent, std::chrono::duration_cast<Clock::duration>(
+                          std::chrono::duration<double>(options_.tty_period_s)));
+}
+
+void Monitor::update_fit() {
+  const std::int64_t n = static_cast<std::int64_t>(all_.size());
+  if (n < options_.min_fit_samples) return;
+  const auto begin = Clock::now();
+  const std::int64_t stride = std::max<std::int64_t>(
+      1, (n + options_.max_fit_samples - 1) / options_.max_fit_samples);
+  Eigen::Matrix3Xd raw(3, (n + stride - 1) / stride);
+  for (std::int64_t i = 0, j = 0; i < n; i += stride, ++j) {
+    raw.col(j) = all_[static_cast<std::size_t>(i)].cast<double>();
+  }
+  fit_ = fit(raw, options_.fit);
+  const auto spent = Clock::now() - begin;
+  next_fit_ = Clock::now() +
+              std::max<Clock::duration>(
+                  10 * spent, std::chrono::duration_cast<Clock::duration>(
+                                  std::chrono::duration<double>(options_.fit_period_s)));
+}
+
+std::string Monitor::status_text() const {
+  const LineCounts& c = shown_counts_;
+  char text[256];
+  int n = std::snprintf(
+      text, sizeof text, "%lld samples  %.1f Hz  lost %lld  bad %lld  coverage %.0f %%",
+      static_cast<long long>(c.samples), rate_hz_, static_cast<long long>(c.seq_missing),
+      static_cast<long long>(c.bad_total()), coverage_percent_);
+  const std::string units = options_.units.empty() ? "" : " " + options_.units;
+  if (fit_.has_value() && n > 0 && n < static_cast<int>(sizeof text)) {
+    const FitSummary& fit = *fit_;
+    if (fit.ok() || fit.status == FitStatus::kHeadingErrorTooLarge) {
+      n += std::snprintf(text + n, sizeof text - static_cast<std::size_t>(n),
+                         "  rms %.2f%s  heading %.2f deg", fit.rms_after, units.c_str(),
+                         fit.predicted_heading_error_deg);
+    } else {
+      n += std::snprintf(text + n, sizeof text - static_cast<std::size_t>(n), "  fit: %s",
+                         to_string(fit.status));
+    }
+  }
+  std::string line(text);
+  if (!coverage_hint_.empty() && coverage_percent_ < 90.0)
+    line += "  (" + coverage_hint_ + ")";
+  return line;
+}
+
+void Monitor::run() {
+  const auto start = Clock::now();
+  auto next_draw = start + std::chrono::duration_cast<Clock::duration>(
+                               std::chrono::duration<double>(options_.tty_period_s));
+  auto next_plain = start + std::chrono::duration_cast<Clock::duration>(
+                                std::chrono::duration<double>(options_.plain_period_s));
+  const auto tick = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(options_.tty_period_s));
+  bool stopping = false;
+  while (!stopping) {
+    std::vector<Eigen::Vector3f> incoming;
+    std::vector<std::string> messages;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      wake_.wait_until(lock, next_draw,
+                       [this] { return stopping_ || !messages_.empty(); });
+      incoming.swap(incoming_);
+      messages.swap(messages_);
+      shown_counts_ = counts_;
+      stopping = stopping_;
+    }
+    for (const Eigen::Vector3f& sample : incoming) {
+      min_ = min_.cwiseMin(sample);
+      max_ = max_.cwiseMax(sample);
+    }
+    all_.insert(all_.end(), incoming.begin(), incoming.end());
+
+    if (!messages.empty()) {
+      std::string text = status_drawn_ ? "\r\033[K" : "";
+      for (const std::string& message : messages) text += "magcal_log: " + message + "\n";
+      write_stderr(text);
+      status_drawn_ = false;
+    }
+    const auto now = Clock::now();
+    if (now < next_draw && !stopping) continue;
+    next_draw = now + tick;
+
+    // Rate over the last two seconds.
+    rate_history_.emplace_back(now, shown_counts_.samples);
+    while (rate_history_.size() > 2 &&
+           now - rate_history_.front().first > std::chrono::seconds(2)) {
+      rate_history_.pop_front();
+    }
+    const double span =
+        std::chrono::duration<double>(now - rate_history_.front().first).count();
+    if (span > 0.0) {
+      rate_hz_ =
+          static_cast<double>(shown_counts_.samples - rate_history_.front().second) /
+          span;
+    }
+    if (stopping) break;
+    if (now >= next_fit_) update_fit();
+    if (Clock::now() >= next_coverage_) update_coverage();
+
+    if (options_.style == StatusStyle::kTty) {
+      write_stderr("\r\033[K" + status_text());
+      status_drawn_ = true;
+    } else if (options_.style == StatusStyle::kPlain && Clock::now() >= next_plain) {
+      char prefix[64];
+      std::snprintf(prefix, sizeof prefix, "magcal_log: %.0f s: ",
+                    std::chrono::duration<double>(Clock::now() - start).count());
+      write_stderr(prefix + status_text() + "\n");
+      next_plain =
+          Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                             std::chrono::duration<double>(options_.plain_period_s));
+    }
+  }
+  if (status_drawn_) write_stderr("\r\033[K");
+  status_drawn_ = false;
+}
+
+}  // namespace magcal::logger

@@ -1,0 +1,124 @@
+// magcal_log's live status: a thread of its own that keeps a copy of every sample, works
+// out the coverage of the sphere and, once there are enough samples, a fit, and draws
+// the status line on stderr. The reading thread only hands it samples (one short lock
+// per chunk read) and never waits for a fit or for the terminal.
+#ifndef MAGCAL_APPS_MAGCAL_LOG_MONITOR_H_
+#define MAGCAL_APPS_MAGCAL_LOG_MONITOR_H_
+
+#include <Eigen/Core>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdint>
+#include <deque>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "logger.h"
+#include "magcal/coverage.h"
+#include "magcal/fit.h"
+
+namespace magcal::logger {
+
+enum class StatusStyle {
+  kTty,    // one line redrawn in place ("\r", erase to end of line)
+  kPlain,  // a line of its own every plain_period_s
+  kNone,   // device messages and --verbose reports only
+};
+
+struct MonitorOptions {
+  StatusStyle style = StatusStyle::kPlain;
+  // Redraw period on a terminal, seconds: "a few times a second". Also how often the
+  // coverage is updated for --until-coverage, whatever the style.
+  double tty_period_s = 0.25;
+  // Period of the plain status line when stderr is not a terminal, seconds.
+  double plain_period_s = 5.0;
+  // The live fit runs at most this often, seconds, and at most 10 % of the time (it
+  // waits 10 x its own last duration), so it cannot starve the redraws.
+  double fit_period_s = 2.0;
+  // No live fit below this many samples: fewer than this, collected by hand in a few
+  // seconds, cover too little of the sphere for the figures to mean anything.
+  std::int64_t min_fit_samples = 200;
+  // The live fit uses at most this many samples, evenly spaced in time: enough for
+  // figures good to a few per cent, and a fit of them takes tens of milliseconds.
+  std::int64_t max_fit_samples = 2000;
+  // Wake the reader (write a byte to wake_fd) once coverage reaches this, in %; 0: never.
+  double until_coverage_percent = 0.0;
+  FitOptions fit;
+  CoverageOptions coverage;
+  std::string units;  // shown after the RMS, e.g. "uT"; may be empty
+  int wake_fd = -1;
+};
+
+class Monitor {
+ public:
+  explicit Monitor(MonitorOptions options);
+  ~Monitor();
+  Monitor(const Monitor&) = delete;
+  Monitor& operator=(const Monitor&) = delete;
+
+  void start();
+  // Prints what is still queued, clears the status line, joins the thread.
+  void stop();
+
+  // Reading thread: new samples since the last call and the current counts.
+  void add(const std::vector<Eigen::Vector3f>& samples, const LineCounts& counts,
+           double elapsed_s);
+  // Any thread: a line for stderr, printed in order above the status line.
+  void post(std::string message);
+
+  bool coverage_reached() const { return coverage_reached_.load(); }
+
+  // After stop(): every sample received, 3 x N, device units.
+  Eigen::Matrix3Xd samples() const;
+
+  // Directions of `raw` about a centre estimate (the fit's calibration when given,
+  // else the midpoint of each axis' range): what the status line's coverage is of.
+  static Coverage coverage_of(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                              const Calibration* calibration,
+                              const CoverageOptions& options);
+
+ private:
+  using Clock = std::chrono::steady_clock;
+
+  void run();
+  void update_coverage();
+  void update_fit();
+  std::string status_text() const;
+  void write_stderr(const std::string& text);
+
+  MonitorOptions options_;
+  std::thread thread_;
+
+  // Shared with the reading thread, under mutex_.
+  mutable std::mutex mutex_;
+  std::condition_variable wake_;
+  std::vector<Eigen::Vector3f> incoming_;
+  std::vector<std::string> messages_;
+  LineCounts counts_;
+  double elapsed_s_ = 0.0;
+  bool stopping_ = false;
+
+  // The monitor thread's own state.
+  std::vector<Eigen::Vector3f> all_;
+  Eigen::Vector3f min_ = Eigen::Vector3f::Constant(1e30f);
+  Eigen::Vector3f max_ = Eigen::Vector3f::Constant(-1e30f);
+  LineCounts shown_counts_;
+  double coverage_percent_ = 0.0;
+  std::string coverage_hint_;
+  std::optional<FitSummary> fit_;
+  Clock::time_point next_fit_;
+  Clock::time_point next_coverage_;
+  std::deque<std::pair<Clock::time_point, std::int64_t>> rate_history_;
+  double rate_hz_ = 0.0;
+  bool status_drawn_ = false;
+  std::atomic<bool> coverage_reached_{false};
+};
+
+}  // namespace magcal::logger
+
+#endif  // MAGCAL_APPS_MAGCAL_LOG_MONITOR_H_

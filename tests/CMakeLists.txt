@@ -103,3 +103,20 @@ magcal_add_test(accuracy_smoke_test SOURCES accuracy_test.cc
                 LIBRARIES magcal_test_support Ceres::ceres)
 target_compile_definitions(accuracy_smoke_test PRIVATE MAGCAL_ACCURACY_SMOKE_ONLY)
 magcal_add_test(real_data_test SOURCES real_data_test.cc)
+
+# magcal_log end to end, with magcal_sim --pty as the device.
+if(TARGET magcal_log AND TARGET magcal_sim)
+  foreach(test IN ITEMS magcal_log_test magcal_log_soak_test)
+    if(test STREQUAL magcal_log_soak_test)
+      set(labels LABELS slow)
+    else()
+      set(labels)
+    endif()
+    magcal_add_test(${test} SOURCES ${test}.cc
+                    LIBRARIES magcal_log_core nlohmann_json::nlohmann_json ${labels})
+    target_compile_definitions(${test} PRIVATE
+      MAGCAL_LOG_BIN="$<TARGET_FILE:magcal_log>"
+      MAGCAL_SIM_BIN="$<TARGET_FILE:magcal_sim>")
+    add_dependencies(${test} magcal_log magcal_sim)
+  endforeach()
+endif()

@@ -2,9 +2,8 @@
 //
 //   magcal_sim -o sample.csv                      thesis-like MPU-9250 sample, 14326
 //   lines magcal_sim --trajectory upper-hemisphere --samples 2000 --seed 7 -o hemi.csv
-//   magcal_sim --pty --rate 100 --fault-rate 0.01  a simulated device on a
-//   pseudo-terminal
-//                                                  (pty_device.h; keys inject faults)
+//   magcal_sim --pty --fault-rate 0.01            a simulated device on a pty
+//                                                 (pty_device.h; keys inject faults)
 //
 // Exit codes: 0 written (or, with --pty, streamed until the end or a signal); 1 the
 // output could not be written or the pty could not be set up; 3 bad usage.

@@ -1,0 +1,440 @@
+// magcal_log end to end: magcal_sim --pty is the device, on a real pseudo-terminal
+// (openpty), and both run as separate processes, as a user runs them.
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "logger.h"
+#include "magcal/json.h"
+#include "magcal/read.h"
+#include "magcal/simulate.h"
+#include "support/pty_harness.h"
+
+namespace magcal {
+namespace {
+
+using testing::Child;
+using testing::ExpectSameSamples;
+using testing::ScratchDir;
+
+// Exit codes documented in apps/magcal_log/main.cc and the README.
+constexpr int kExitOk = 0;
+constexpr int kExitOutputError = 1;
+constexpr int kExitPortError = 2;
+constexpr int kExitUsage = 3;
+constexpr int kExitHangUp = 4;
+
+class LogSession {
+ public:
+  // Starts the simulated device; returns false (with a test failure) if it does not
+  // print its pty.
+  bool start_device(std::vector<std::string> args) {
+    args.insert(args.begin(), {MAGCAL_SIM_BIN, "--pty", "--record", dir / "sent.csv"});
+    device_ = std::make_unique<Child>(args, dir / "sim.out", dir / "sim.err",
+                                      /*stdout_pipe=*/true);
+    pty_ = device_->read_line();
+    EXPECT_EQ(pty_.rfind("/dev/", 0), 0u) << "no pty path; stderr: " << device_->stderr_text();
+    return !pty_.empty();
+  }
+
+  std::unique_ptr<Child> start_logger(std::vector<std::string> args,
+                                      const std::string& name = "log") {
+    std::vector<std::string> argv = {MAGCAL_LOG_BIN, "-p", pty_, "--summary-json",
+                                     dir / (name + ".json")};
+    argv.insert(argv.end(), args.begin(), args.end());
+    return std::make_unique<Child>(argv, dir / (name + ".out"), dir / (name + ".err"));
+  }
+
+  // Runs the logger to its end; returns its exit code.
+  int run_logger(std::vector<std::string> args) {
+    logger_ = start_logger(std::move(args));
+    return logger_->wait();
+  }
+
+  nlohmann::json summary(const std::string& name = "log") const {
+    const std::string text = testing::read_file(dir / (name + ".json"));
+    return nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  }
+
+  std::vector<testing::SampleRow> logged() const {
+    return testing::read_logger_csv(dir / "out.csv");
+  }
+  // Only complete once the device has exited (it flushes the record at the end).
+  std::vector<testing::SampleRow> sent() const { return testing::read_record(dir / "sent.csv"); }
+
+  int wait_device() { return device_->wait(); }
+  Child& device() { return *device_; }
+  Child& logger() { return *logger_; }
+  const std::string& pty() const { return pty_; }
+  std::string logger_stderr() const { return logger_->stderr_text(); }
+
+  ScratchDir dir;
+
+ private:
+  std::unique_ptr<Child> device_;
+  std::unique_ptr<Child> logger_;
+  std::string pty_;
+};
+
+std::int64_t Bad(const nlohmann::json& summary, const char* reason) {
+  return summary["bad"][reason].get<std::int64_t>();
+}
+
+// ---- Pieces of the reading side -----------------------------------------------------
+
+TEST(LineSplitter, SameLinesHoweverTheBytesArrive) {
+  const std::string stream =
+      "1,2,3\r\n$MAG,1,1,2,3*4A\n\n# hello\r\n" + std::string(300, 'x') + "\nlast,";
+  std::vector<std::pair<std::string, bool>> whole;
+  logger::LineSplitter splitter;
+  splitter.feed(stream.data(), stream.size(), [&](std::string_view line, bool too_long) {
+    whole.emplace_back(std::string(line), too_long);
+  });
+  ASSERT_EQ(whole.size(), 5u);
+  EXPECT_EQ(whole[0].first, "1,2,3\r");
+  EXPECT_EQ(whole[2].first, "");
+  EXPECT_TRUE(whole[4].second);
+  EXPECT_EQ(whole[4].first.size(), size_t{MAGCAL_PROTOCOL_MAX_LINE} + 1);
+  EXPECT_EQ(splitter.pending(), "last,");
+  EXPECT_EQ(splitter.pending_bytes(), 5u);
+
+  // Byte by byte.
+  std::vector<std::pair<std::string, bool>> bytewise;
+  logger::LineSplitter one;
+  for (const char c : stream) {
+    one.feed(&c, 1, [&](std::string_view line, bool too_long) {
+      bytewise.emplace_back(std::string(line), too_long);
+    });
+  }
+  EXPECT_EQ(bytewise, whole);
+}
+
+TEST(LineSplitter, LengthLimitAllowsACarriageReturn) {
+  const std::string longest(MAGCAL_PROTOCOL_MAX_LINE, '1');
+  std::vector<bool> too_long;
+  logger::LineSplitter splitter;
+  const std::string stream = longest + "\r\n" + longest + "1\r\n" + longest + "11\n";
+  splitter.feed(stream.data(), stream.size(),
+                [&](std::string_view, bool flag) { too_long.push_back(flag); });
+  // 120 + '\r' is kept whole; 121 + '\r' and 122 exceed the 121 bytes (the limit and a
+  // '\r') the splitter keeps, whatever the last byte.
+  EXPECT_EQ(too_long, (std::vector<bool>{false, true, true}));
+}
+
+TEST(SequenceTracker, CountsGapsAcrossTheWrapAndRestartsApart) {
+  logger::SequenceTracker tracker;
+  EXPECT_EQ(tracker.observe(4294967294u), 0u);
+  EXPECT_EQ(tracker.observe(4294967295u), 0u);
+  EXPECT_EQ(tracker.observe(0u), 0u);   // wrap: consecutive
+  EXPECT_EQ(tracker.observe(3u), 2u);   // 1 and 2 missing
+  EXPECT_EQ(tracker.observe(3u), 0u);   // repeated: a restart, not a loss
+  EXPECT_EQ(tracker.observe(0u), 0u);   // backwards: a restart
+  EXPECT_EQ(tracker.observe(1u), 0u);
+  EXPECT_EQ(tracker.missing(), 2);
+  EXPECT_EQ(tracker.gaps(), 1);
+  EXPECT_EQ(tracker.restarts(), 2);
+}
+
+// ---- End to end ---------------------------------------------------------------------
+
+// Every fault kind once (drop twice), then a hang-up in the middle of a line: the CSV
+// holds exactly the samples sent intact, and each fault is counted under its reason.
+TEST(MagcalLog, CountsEveryFaultAndKeepsExactlyTheSamplesSent) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device(
+      {"--rate", "2000", "--fault", "garbage@100", "--fault", "long@200", "--fault",
+       "checksum@300", "--fault", "drop@400:2", "--fault", "partial@500", "--fault",
+       "value@600", "--fault", "message@700", "--fault", "garbage@800:3", "--fault",
+       "hangup@1000"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--verbose"}), kExitHangUp)
+      << session.logger_stderr();
+  EXPECT_EQ(session.wait_device(), 0) << session.device().stderr_text();
+
+  const std::vector<testing::SampleRow> sent = session.sent();
+  // 1000 samples, of which checksum, 2 drops, partial and value consumed five.
+  EXPECT_EQ(sent.size(), 995u);
+  ExpectSameSamples(session.logged(), sent, /*compare_seq=*/true);
+
+  const nlohmann::json summary = session.summary();
+  ASSERT_FALSE(summary.is_discarded());
+  EXPECT_EQ(summary["samples"], 995);
+  EXPECT_EQ(Bad(summary, "garbage"), 4);
+  EXPECT_EQ(Bad(summary, "too long"), 1);
+  EXPECT_EQ(Bad(summary, "bad checksum"), 1);
+  EXPECT_EQ(Bad(summary, "bad value"), 1);
+  EXPECT_EQ(Bad(summary, "partial"), 2);  // the injected one and the hang-up's
+  EXPECT_EQ(summary["messages"], 1);
+  EXPECT_EQ(summary["seq_missing"], 5);  // checksum, drop x 2, partial, value
+  EXPECT_EQ(summary["seq_gaps"], 4);
+  EXPECT_EQ(summary["seq_restarts"], 0);
+  EXPECT_EQ(summary["stop"], "device hung up");
+
+  // --verbose named each bad line with its reason and line number.
+  const std::string log = session.logger_stderr();
+  EXPECT_NE(log.find("line 101: garbage"), std::string::npos) << log;
+  EXPECT_NE(log.find(": too long: "), std::string::npos) << log;
+  EXPECT_NE(log.find(": bad checksum: \"$MAG,300,"), std::string::npos) << log;
+  EXPECT_NE(log.find("2 sample(s) missing before seq 402"), std::string::npos) << log;
+  EXPECT_NE(log.find("device: # magcal_sim: message 1"), std::string::npos) << log;
+
+  // magcal_fit's reader takes the CSV with default options: every row, nothing skipped.
+  Samples samples;
+  const ReadReport report = read_samples(session.dir / "out.csv", ReadOptions(), &samples);
+  ASSERT_TRUE(report.ok()) << report.message;
+  EXPECT_EQ(samples.size(), 995);
+  EXPECT_EQ(report.lines_skipped, 0) << report.BriefReport();
+  ASSERT_EQ(samples.time_s.size(), 995u);
+}
+
+TEST(MagcalLog, PlainProtocolRoundTripsAndItsFaultsAreCounted) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--protocol", "plain", "--rate", "2000", "--samples",
+                                    "600", "--fault", "garbage@50", "--fault", "long@60",
+                                    "--fault", "partial@70", "--fault", "value@80"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv"}), kExitHangUp)
+      << session.logger_stderr();
+  EXPECT_EQ(session.wait_device(), 0);
+  const std::vector<testing::SampleRow> sent = session.sent();
+  EXPECT_EQ(sent.size(), 598u);
+  ExpectSameSamples(session.logged(), sent, /*compare_seq=*/false);
+  const nlohmann::json summary = session.summary();
+  EXPECT_EQ(Bad(summary, "garbage"), 1);
+  EXPECT_EQ(Bad(summary, "too long"), 1);
+  EXPECT_EQ(Bad(summary, "partial"), 1);  // the clean hang-up at the end cuts no line
+  EXPECT_EQ(Bad(summary, "bad value"), 1);
+  EXPECT_EQ(summary["seq_missing"], 0);  // plain lines cannot tell
+  // No seq column for plain lines.
+  const std::string csv = testing::read_file(session.dir / "out.csv");
+  EXPECT_NE(csv.find("\nt_s,mag_x,mag_y,mag_z\n"), std::string::npos);
+}
+
+TEST(MagcalLog, HangUpMidLineLosesNothingBeforeIt) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "1000", "--fault", "hangup@300"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv"}), kExitHangUp);
+  EXPECT_EQ(session.wait_device(), 0);
+  const std::vector<testing::SampleRow> sent = session.sent();
+  ASSERT_EQ(sent.size(), 300u);
+  ExpectSameSamples(session.logged(), sent, /*compare_seq=*/true);
+  const nlohmann::json summary = session.summary();
+  EXPECT_EQ(Bad(summary, "partial"), 1);
+  EXPECT_EQ(summary["bad_total"], 1);
+  EXPECT_EQ(summary["seq_missing"], 0);
+}
+
+TEST(MagcalLog, SequenceWrapIsNoLoss) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device(
+      {"--rate", "1000", "--samples", "20", "--seq-start", "4294967290"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv"}), kExitHangUp);
+  EXPECT_EQ(session.wait_device(), 0);
+  ExpectSameSamples(session.logged(), session.sent(), /*compare_seq=*/true);
+  EXPECT_EQ(session.logged().back().seq, "13");
+  EXPECT_EQ(session.summary()["seq_missing"], 0);
+  EXPECT_EQ(session.summary()["seq_restarts"], 0);
+}
+
+TEST(MagcalLog, StopsAfterSamplesN) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "1000"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--samples", "150"}), kExitOk)
+      << session.logger_stderr();
+  session.device().signal(SIGTERM);
+  EXPECT_EQ(session.wait_device(), 0);
+  const std::vector<testing::SampleRow> logged = session.logged();
+  EXPECT_EQ(logged.size(), 150u);
+  ExpectSameSamples(logged, session.sent(), /*compare_seq=*/true, /*prefix=*/true);
+  EXPECT_EQ(session.summary()["stop"], "--samples reached");
+}
+
+TEST(MagcalLog, StopsAfterDuration) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "500"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--duration", "0.5"}), kExitOk);
+  session.device().signal(SIGTERM);
+  EXPECT_EQ(session.wait_device(), 0);
+  const nlohmann::json summary = session.summary();
+  EXPECT_EQ(summary["stop"], "--duration elapsed");
+  EXPECT_GE(summary["elapsed_s"].get<double>(), 0.5);
+  const std::vector<testing::SampleRow> logged = session.logged();
+  EXPECT_EQ(static_cast<std::int64_t>(logged.size()), summary["samples"].get<std::int64_t>());
+  EXPECT_GT(logged.size(), 0u);
+  ExpectSameSamples(logged, session.sent(), /*compare_seq=*/true, /*prefix=*/true);
+}
+
+// A signal in the middle of a fast stream: every complete line the logger read is in the
+// file (lines == samples, no holes: the CSV is an exact prefix of what was sent).
+class MagcalLogSignal : public ::testing::TestWithParam<int> {};
+
+TEST_P(MagcalLogSignal, LosesNothing) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "2000"}));
+  std::unique_ptr<Child> logger = session.start_logger({"-o", session.dir / "out.csv"});
+  // Rows reach the file within the 0.5 s flush period.
+  ASSERT_TRUE(testing::wait_for_rows(session.dir / "out.csv", 500)) << logger->stderr_text();
+  logger->signal(GetParam());
+  EXPECT_EQ(logger->wait(), kExitOk) << logger->stderr_text();
+  session.device().signal(SIGTERM);
+  EXPECT_EQ(session.wait_device(), 0);
+  const nlohmann::json summary = session.summary();
+  const std::vector<testing::SampleRow> logged = session.logged();
+  EXPECT_GE(logged.size(), 500u);
+  EXPECT_EQ(static_cast<std::int64_t>(logged.size()), summary["samples"].get<std::int64_t>());
+  EXPECT_EQ(summary["lines"], summary["samples"]);
+  EXPECT_EQ(summary["bad_total"], 0);
+  EXPECT_EQ(summary["seq_missing"], 0);
+  EXPECT_EQ(summary["stop"], "interrupted");
+  ExpectSameSamples(logged, session.sent(), /*compare_seq=*/true, /*prefix=*/true);
+}
+
+INSTANTIATE_TEST_SUITE_P(IntAndTerm, MagcalLogSignal, ::testing::Values(SIGINT, SIGTERM),
+                         [](const ::testing::TestParamInfo<int>& info) {
+                           return info.param == SIGINT ? std::string("SIGINT")
+                                                       : std::string("SIGTERM");
+                         });
+
+TEST(MagcalLog, NeverOverwritesWithoutForce) {
+  LogSession session;
+  const std::string out = session.dir / "out.csv";
+  { std::ofstream(out) << "precious\n"; }
+  ASSERT_TRUE(session.start_device({"--rate", "1000", "--samples", "50"}));
+  EXPECT_EQ(session.run_logger({"-o", out}), kExitOutputError);
+  EXPECT_NE(session.logger_stderr().find("exists; use --force"), std::string::npos)
+      << session.logger_stderr();
+  EXPECT_EQ(testing::read_file(out), "precious\n");
+
+  // The device is still waiting for a reader that stays: --force replaces the file.
+  EXPECT_EQ(session.run_logger({"-o", out, "--force"}), kExitHangUp) << session.logger_stderr();
+  EXPECT_EQ(session.wait_device(), 0);
+  ExpectSameSamples(session.logged(), session.sent(), /*compare_seq=*/true);
+}
+
+TEST(MagcalLog, ClearErrorsForPortProblems) {
+  ScratchDir dir;
+  auto run = [&](std::vector<std::string> args, std::string* err) {
+    args.insert(args.begin(), MAGCAL_LOG_BIN);
+    Child child(args, dir / "out.txt", dir / "err.txt");
+    const int code = child.wait();
+    *err = child.stderr_text();
+    return code;
+  };
+  std::string err;
+  EXPECT_EQ(run({"-p", "/dev/does-not-exist", "-o", dir / "a.csv"}, &err), kExitPortError);
+  EXPECT_NE(err.find("no such port"), std::string::npos) << err;
+
+  { std::ofstream(dir / "file") << "x"; }
+  EXPECT_EQ(run({"-p", dir / "file", "-o", dir / "b.csv"}, &err), kExitPortError);
+  EXPECT_NE(err.find("not a serial port"), std::string::npos) << err;
+
+  EXPECT_EQ(run({"-p", dir / "file", "-b", "12345", "-o", dir / "c.csv"}, &err), kExitUsage);
+  EXPECT_NE(err.find("baud rate 12345 is not supported"), std::string::npos) << err;
+
+  // The CSV is created only once the port is open.
+  struct stat info {};
+  EXPECT_NE(stat((dir / "a.csv").c_str(), &info), 0);
+}
+
+TEST(MagcalLog, PermissionDeniedIsNamed) {
+  if (geteuid() == 0) {
+    GTEST_SKIP() << "running as root: permissions do not apply, so EACCES cannot happen";
+  }
+  ScratchDir dir;
+  { std::ofstream(dir / "locked") << "x"; }
+  chmod((dir / "locked").c_str(), 0);
+  Child child({MAGCAL_LOG_BIN, "-p", dir / "locked", "-o", dir / "a.csv"}, dir / "out.txt",
+              dir / "err.txt");
+  EXPECT_EQ(child.wait(), kExitPortError);
+  EXPECT_NE(child.stderr_text().find("permission denied"), std::string::npos)
+      << child.stderr_text();
+}
+
+TEST(MagcalLog, SecondLoggerOnTheSamePortIsRefused) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "500"}));
+  std::unique_ptr<Child> first = session.start_logger({"-o", session.dir / "out.csv"}, "first");
+  ASSERT_TRUE(testing::wait_for_rows(session.dir / "out.csv", 1)) << first->stderr_text();
+  std::unique_ptr<Child> second =
+      session.start_logger({"-o", session.dir / "second.csv"}, "second");
+  EXPECT_EQ(second->wait(), kExitPortError);
+  EXPECT_NE(second->stderr_text().find("in use"), std::string::npos) << second->stderr_text();
+  first->signal(SIGINT);
+  EXPECT_EQ(first->wait(), kExitOk);
+  session.device().signal(SIGTERM);
+  EXPECT_EQ(session.wait_device(), 0);
+  // The refused logger disturbed nothing.
+  const nlohmann::json summary = session.summary("first");
+  EXPECT_EQ(summary["bad_total"], 0);
+  EXPECT_EQ(summary["seq_missing"], 0);
+  ExpectSameSamples(session.logged(), session.sent(), /*compare_seq=*/true, /*prefix=*/true);
+}
+
+TEST(MagcalLog, LiveStatusLineOnATerminal) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "500"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--duration", "1.2",
+                                "--status", "tty", "--units", "uT"}),
+            kExitOk);
+  session.device().signal(SIGTERM);
+  session.wait_device();
+  const std::string err = session.logger_stderr();
+  // Redrawn in place (carriage return, erase line) a few times a second.
+  std::size_t redraws = 0;
+  for (std::size_t at = err.find("\r\033[K"); at != std::string::npos;
+       at = err.find("\r\033[K", at + 1)) {
+    ++redraws;
+  }
+  EXPECT_GE(redraws, 3u) << err;
+  EXPECT_NE(err.find(" samples  "), std::string::npos) << err;
+  EXPECT_NE(err.find(" Hz  lost 0  bad 0  coverage "), std::string::npos) << err;
+  EXPECT_NE(testing::read_file(session.dir / "out.csv").find("t_s,mag_x_uT,mag_y_uT,mag_z_uT,seq"),
+            std::string::npos);
+}
+
+TEST(MagcalLog, UntilCoverageStops) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "1000", "--trajectory", "tumble"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--until-coverage", "60"}),
+            kExitOk)
+      << session.logger_stderr();
+  session.device().signal(SIGTERM);
+  session.wait_device();
+  const nlohmann::json summary = session.summary();
+  EXPECT_EQ(summary["stop"], "--until-coverage reached");
+  EXPECT_GE(summary["coverage_percent"].get<double>(), 60.0);
+}
+
+// --fit writes cal.json next to the CSV, and it recovers the simulated truth.
+TEST(MagcalLog, FitWritesCalibrationNextToTheCsv) {
+  LogSession session;
+  constexpr int kSamples = 3000;
+  ASSERT_TRUE(session.start_device({"--rate", "3000", "--samples", std::to_string(kSamples),
+                                    "--trajectory", "tumble", "--stay-open"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--samples",
+                                std::to_string(kSamples), "--fit", "--units", "uT"}),
+            kExitOk)
+      << session.logger_stderr();
+  session.device().signal(SIGTERM);
+  session.wait_device();
+  Calibration calibration;
+  std::string error;
+  ASSERT_TRUE(load_calibration(session.dir / "cal.json", &calibration, &error)) << error;
+  // Offset: per-axis sigma of a sphere centre from N uniform directions is about
+  // sigma_noise * sqrt(3 / N); the noise here is 0.3 uT white, 0.15 uT quantisation
+  // (0.043 uT) and 0.01 uT rounding, about 0.31 uT in all: 0.31 * sqrt(3 / 3000) = 0.0098
+  // uT. 10 sigma = 0.1 uT leaves room for the ellipsoid's anisotropy.
+  const Calibration truth = thesis_truth();
+  EXPECT_LT((calibration.offset - truth.offset).cwiseAbs().maxCoeff(), 0.1)
+      << calibration.offset.transpose() << " vs " << truth.offset.transpose();
+  EXPECT_EQ(session.summary()["fit"]["status"], "ok");
+}
+
+}  // namespace
+}  // namespace magcal

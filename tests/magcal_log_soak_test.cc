@@ -7,10 +7,10 @@
 // monitor thread's fits) over a long stream. Whether the logger keeps up in real time
 // (a real UART drops what is not read) is measured by bench/log_soak.sh, with
 // --drop-when-full. Labelled "slow": the ASan stage skips it.
+#include <gtest/gtest.h>
+
 #include <nlohmann/json.hpp>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "support/pty_harness.h"
 
@@ -23,14 +23,14 @@ constexpr int kSamples = kRateHz * kSeconds;
 
 TEST(MagcalLogSoak, OneKilohertzForTwelveSecondsLosesNothing) {
   testing::ScratchDir dir;
-  testing::Child device({MAGCAL_SIM_BIN, "--pty", "--rate", std::to_string(kRateHz),
-                         "--samples", std::to_string(kSamples),
-                         "--trajectory", "tumble", "--record", dir / "sent.csv"},
-                        dir / "sim.out", dir / "sim.err", /*stdout_pipe=*/true);
+  testing::Child device(
+      {MAGCAL_SIM_BIN, "--pty", "--rate", std::to_string(kRateHz), "--samples",
+       std::to_string(kSamples), "--trajectory", "tumble", "--record", dir / "sent.csv"},
+      dir / "sim.out", dir / "sim.err", /*stdout_pipe=*/true);
   const std::string pty = device.read_line();
   ASSERT_EQ(pty.rfind("/dev/", 0), 0u) << device.stderr_text();
-  testing::Child logger({MAGCAL_LOG_BIN, "-p", pty, "-o", dir / "out.csv", "--summary-json",
-                         dir / "summary.json", "--units", "uT"},
+  testing::Child logger({MAGCAL_LOG_BIN, "-p", pty, "-o", dir / "out.csv",
+                         "--summary-json", dir / "summary.json", "--units", "uT"},
                         dir / "log.out", dir / "log.err");
   // kSeconds of streaming plus the generous deadline.
   EXPECT_EQ(logger.wait(kSeconds + testing::kTimeoutS), 4) << logger.stderr_text();

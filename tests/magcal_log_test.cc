@@ -1,5 +1,6 @@
 // magcal_log end to end: magcal_sim --pty is the device, on a real pseudo-terminal
 // (openpty), and both run as separate processes, as a user runs them.
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -9,8 +10,6 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "logger.h"
 #include "magcal/json.h"
@@ -41,7 +40,8 @@ class LogSession {
     device_ = std::make_unique<Child>(args, dir / "sim.out", dir / "sim.err",
                                       /*stdout_pipe=*/true);
     pty_ = device_->read_line();
-    EXPECT_EQ(pty_.rfind("/dev/", 0), 0u) << "no pty path; stderr: " << device_->stderr_text();
+    EXPECT_EQ(pty_.rfind("/dev/", 0), 0u)
+        << "no pty path; stderr: " << device_->stderr_text();
     return !pty_.empty();
   }
 
@@ -68,7 +68,9 @@ class LogSession {
     return testing::read_logger_csv(dir / "out.csv");
   }
   // Only complete once the device has exited (it flushes the record at the end).
-  std::vector<testing::SampleRow> sent() const { return testing::read_record(dir / "sent.csv"); }
+  std::vector<testing::SampleRow> sent() const {
+    return testing::read_record(dir / "sent.csv");
+  }
 
   int wait_device() { return device_->wait(); }
   Child& device() { return *device_; }
@@ -133,10 +135,10 @@ TEST(SequenceTracker, CountsGapsAcrossTheWrapAndRestartsApart) {
   logger::SequenceTracker tracker;
   EXPECT_EQ(tracker.observe(4294967294u), 0u);
   EXPECT_EQ(tracker.observe(4294967295u), 0u);
-  EXPECT_EQ(tracker.observe(0u), 0u);   // wrap: consecutive
-  EXPECT_EQ(tracker.observe(3u), 2u);   // 1 and 2 missing
-  EXPECT_EQ(tracker.observe(3u), 0u);   // repeated: a restart, not a loss
-  EXPECT_EQ(tracker.observe(0u), 0u);   // backwards: a restart
+  EXPECT_EQ(tracker.observe(0u), 0u);  // wrap: consecutive
+  EXPECT_EQ(tracker.observe(3u), 2u);  // 1 and 2 missing
+  EXPECT_EQ(tracker.observe(3u), 0u);  // repeated: a restart, not a loss
+  EXPECT_EQ(tracker.observe(0u), 0u);  // backwards: a restart
   EXPECT_EQ(tracker.observe(1u), 0u);
   EXPECT_EQ(tracker.missing(), 2);
   EXPECT_EQ(tracker.gaps(), 1);
@@ -150,10 +152,10 @@ TEST(SequenceTracker, CountsGapsAcrossTheWrapAndRestartsApart) {
 TEST(MagcalLog, CountsEveryFaultAndKeepsExactlyTheSamplesSent) {
   LogSession session;
   ASSERT_TRUE(session.start_device(
-      {"--rate", "2000", "--fault", "garbage@100", "--fault", "long@200", "--fault",
-       "checksum@300", "--fault", "drop@400:2", "--fault", "partial@500", "--fault",
-       "value@600", "--fault", "message@700", "--fault", "garbage@800:3", "--fault",
-       "hangup@1000"}));
+      {"--rate",      "2000",        "--fault",       "garbage@100", "--fault",
+       "long@200",    "--fault",     "checksum@300",  "--fault",     "drop@400:2",
+       "--fault",     "partial@500", "--fault",       "value@600",   "--fault",
+       "message@700", "--fault",     "garbage@800:3", "--fault",     "hangup@1000"}));
   EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--verbose"}), kExitHangUp)
       << session.logger_stderr();
   EXPECT_EQ(session.wait_device(), 0) << session.device().stderr_text();
@@ -187,7 +189,8 @@ TEST(MagcalLog, CountsEveryFaultAndKeepsExactlyTheSamplesSent) {
 
   // magcal_fit's reader takes the CSV with default options: every row, nothing skipped.
   Samples samples;
-  const ReadReport report = read_samples(session.dir / "out.csv", ReadOptions(), &samples);
+  const ReadReport report =
+      read_samples(session.dir / "out.csv", ReadOptions(), &samples);
   ASSERT_TRUE(report.ok()) << report.message;
   EXPECT_EQ(samples.size(), 995);
   EXPECT_EQ(report.lines_skipped, 0) << report.BriefReport();
@@ -245,7 +248,8 @@ TEST(MagcalLog, SequenceWrapIsNoLoss) {
 TEST(MagcalLog, StopsAfterSamplesN) {
   LogSession session;
   ASSERT_TRUE(session.start_device({"--rate", "1000"}));
-  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--samples", "150"}), kExitOk)
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--samples", "150"}),
+            kExitOk)
       << session.logger_stderr();
   session.device().signal(SIGTERM);
   EXPECT_EQ(session.wait_device(), 0);
@@ -258,14 +262,16 @@ TEST(MagcalLog, StopsAfterSamplesN) {
 TEST(MagcalLog, StopsAfterDuration) {
   LogSession session;
   ASSERT_TRUE(session.start_device({"--rate", "500"}));
-  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--duration", "0.5"}), kExitOk);
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--duration", "0.5"}),
+            kExitOk);
   session.device().signal(SIGTERM);
   EXPECT_EQ(session.wait_device(), 0);
   const nlohmann::json summary = session.summary();
   EXPECT_EQ(summary["stop"], "--duration elapsed");
   EXPECT_GE(summary["elapsed_s"].get<double>(), 0.5);
   const std::vector<testing::SampleRow> logged = session.logged();
-  EXPECT_EQ(static_cast<std::int64_t>(logged.size()), summary["samples"].get<std::int64_t>());
+  EXPECT_EQ(static_cast<std::int64_t>(logged.size()),
+            summary["samples"].get<std::int64_t>());
   EXPECT_GT(logged.size(), 0u);
   ExpectSameSamples(logged, session.sent(), /*compare_seq=*/true, /*prefix=*/true);
 }
@@ -279,7 +285,8 @@ TEST_P(MagcalLogSignal, LosesNothing) {
   ASSERT_TRUE(session.start_device({"--rate", "2000"}));
   std::unique_ptr<Child> logger = session.start_logger({"-o", session.dir / "out.csv"});
   // Rows reach the file within the 0.5 s flush period.
-  ASSERT_TRUE(testing::wait_for_rows(session.dir / "out.csv", 500)) << logger->stderr_text();
+  ASSERT_TRUE(testing::wait_for_rows(session.dir / "out.csv", 500))
+      << logger->stderr_text();
   logger->signal(GetParam());
   EXPECT_EQ(logger->wait(), kExitOk) << logger->stderr_text();
   session.device().signal(SIGTERM);
@@ -287,7 +294,8 @@ TEST_P(MagcalLogSignal, LosesNothing) {
   const nlohmann::json summary = session.summary();
   const std::vector<testing::SampleRow> logged = session.logged();
   EXPECT_GE(logged.size(), 500u);
-  EXPECT_EQ(static_cast<std::int64_t>(logged.size()), summary["samples"].get<std::int64_t>());
+  EXPECT_EQ(static_cast<std::int64_t>(logged.size()),
+            summary["samples"].get<std::int64_t>());
   EXPECT_EQ(summary["lines"], summary["samples"]);
   EXPECT_EQ(summary["bad_total"], 0);
   EXPECT_EQ(summary["seq_missing"], 0);
@@ -312,7 +320,8 @@ TEST(MagcalLog, NeverOverwritesWithoutForce) {
   EXPECT_EQ(testing::read_file(out), "precious\n");
 
   // The device is still waiting for a reader that stays: --force replaces the file.
-  EXPECT_EQ(session.run_logger({"-o", out, "--force"}), kExitHangUp) << session.logger_stderr();
+  EXPECT_EQ(session.run_logger({"-o", out, "--force"}), kExitHangUp)
+      << session.logger_stderr();
   EXPECT_EQ(session.wait_device(), 0);
   ExpectSameSamples(session.logged(), session.sent(), /*compare_seq=*/true);
 }
@@ -327,14 +336,16 @@ TEST(MagcalLog, ClearErrorsForPortProblems) {
     return code;
   };
   std::string err;
-  EXPECT_EQ(run({"-p", "/dev/does-not-exist", "-o", dir / "a.csv"}, &err), kExitPortError);
+  EXPECT_EQ(run({"-p", "/dev/does-not-exist", "-o", dir / "a.csv"}, &err),
+            kExitPortError);
   EXPECT_NE(err.find("no such port"), std::string::npos) << err;
 
   { std::ofstream(dir / "file") << "x"; }
   EXPECT_EQ(run({"-p", dir / "file", "-o", dir / "b.csv"}, &err), kExitPortError);
   EXPECT_NE(err.find("not a serial port"), std::string::npos) << err;
 
-  EXPECT_EQ(run({"-p", dir / "file", "-b", "12345", "-o", dir / "c.csv"}, &err), kExitUsage);
+  EXPECT_EQ(run({"-p", dir / "file", "-b", "12345", "-o", dir / "c.csv"}, &err),
+            kExitUsage);
   EXPECT_NE(err.find("baud rate 12345 is not supported"), std::string::npos) << err;
 
   // The CSV is created only once the port is open.
@@ -349,8 +360,8 @@ TEST(MagcalLog, PermissionDeniedIsNamed) {
   ScratchDir dir;
   { std::ofstream(dir / "locked") << "x"; }
   chmod((dir / "locked").c_str(), 0);
-  Child child({MAGCAL_LOG_BIN, "-p", dir / "locked", "-o", dir / "a.csv"}, dir / "out.txt",
-              dir / "err.txt");
+  Child child({MAGCAL_LOG_BIN, "-p", dir / "locked", "-o", dir / "a.csv"},
+              dir / "out.txt", dir / "err.txt");
   EXPECT_EQ(child.wait(), kExitPortError);
   EXPECT_NE(child.stderr_text().find("permission denied"), std::string::npos)
       << child.stderr_text();
@@ -359,12 +370,14 @@ TEST(MagcalLog, PermissionDeniedIsNamed) {
 TEST(MagcalLog, SecondLoggerOnTheSamePortIsRefused) {
   LogSession session;
   ASSERT_TRUE(session.start_device({"--rate", "500"}));
-  std::unique_ptr<Child> first = session.start_logger({"-o", session.dir / "out.csv"}, "first");
+  std::unique_ptr<Child> first =
+      session.start_logger({"-o", session.dir / "out.csv"}, "first");
   ASSERT_TRUE(testing::wait_for_rows(session.dir / "out.csv", 1)) << first->stderr_text();
   std::unique_ptr<Child> second =
       session.start_logger({"-o", session.dir / "second.csv"}, "second");
   EXPECT_EQ(second->wait(), kExitPortError);
-  EXPECT_NE(second->stderr_text().find("in use"), std::string::npos) << second->stderr_text();
+  EXPECT_NE(second->stderr_text().find("in use"), std::string::npos)
+      << second->stderr_text();
   first->signal(SIGINT);
   EXPECT_EQ(first->wait(), kExitOk);
   session.device().signal(SIGTERM);
@@ -373,7 +386,8 @@ TEST(MagcalLog, SecondLoggerOnTheSamePortIsRefused) {
   const nlohmann::json summary = session.summary("first");
   EXPECT_EQ(summary["bad_total"], 0);
   EXPECT_EQ(summary["seq_missing"], 0);
-  ExpectSameSamples(session.logged(), session.sent(), /*compare_seq=*/true, /*prefix=*/true);
+  ExpectSameSamples(session.logged(), session.sent(), /*compare_seq=*/true,
+                    /*prefix=*/true);
 }
 
 TEST(MagcalLog, LiveStatusLineOnATerminal) {
@@ -394,7 +408,8 @@ TEST(MagcalLog, LiveStatusLineOnATerminal) {
   EXPECT_GE(redraws, 3u) << err;
   EXPECT_NE(err.find(" samples  "), std::string::npos) << err;
   EXPECT_NE(err.find(" Hz  lost 0  bad 0  coverage "), std::string::npos) << err;
-  EXPECT_NE(testing::read_file(session.dir / "out.csv").find("t_s,mag_x_uT,mag_y_uT,mag_z_uT,seq"),
+  EXPECT_NE(testing::read_file(session.dir / "out.csv")
+                .find("t_s,mag_x_uT,mag_y_uT,mag_z_uT,seq"),
             std::string::npos);
 }
 
@@ -415,8 +430,9 @@ TEST(MagcalLog, UntilCoverageStops) {
 TEST(MagcalLog, FitWritesCalibrationNextToTheCsv) {
   LogSession session;
   constexpr int kSamples = 3000;
-  ASSERT_TRUE(session.start_device({"--rate", "3000", "--samples", std::to_string(kSamples),
-                                    "--trajectory", "tumble", "--stay-open"}));
+  ASSERT_TRUE(
+      session.start_device({"--rate", "3000", "--samples", std::to_string(kSamples),
+                            "--trajectory", "tumble", "--stay-open"}));
   EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--samples",
                                 std::to_string(kSamples), "--fit", "--units", "uT"}),
             kExitOk)

@@ -7,6 +7,7 @@
 #define MAGCAL_TESTS_SUPPORT_PTY_HARNESS_H_
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -22,8 +23,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace magcal::testing {
 
@@ -73,8 +72,9 @@ class Child {
     pid_ = fork();
     if (pid_ == 0) {
       const int in = stdin_pipe ? in_pipe[0] : open("/dev/null", O_RDONLY);
-      const int out = stdout_pipe ? out_pipe[1]
-                                  : open(stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      const int out = stdout_pipe
+                          ? out_pipe[1]
+                          : open(stdout_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       const int err = open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
       dup2(in, STDIN_FILENO);
       dup2(out, STDOUT_FILENO);
@@ -112,8 +112,8 @@ class Child {
   // The first line on the stdout pipe ("" on timeout or EOF).
   std::string read_line(double timeout_s = kTimeoutS) {
     std::string line;
-    const auto deadline = std::chrono::steady_clock::now() +
-                          std::chrono::duration<double>(timeout_s);
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     while (std::chrono::steady_clock::now() < deadline) {
       pollfd fd = {stdout_fd_, POLLIN, 0};
       if (poll(&fd, 1, 100) <= 0) continue;
@@ -134,8 +134,8 @@ class Child {
   // Waits for the exit; returns the exit code, 128 + signal, or -1 on timeout.
   int wait(double timeout_s = kTimeoutS) {
     if (exited_) return code_;
-    const auto deadline = std::chrono::steady_clock::now() +
-                          std::chrono::duration<double>(timeout_s);
+    const auto deadline =
+        std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
     while (std::chrono::steady_clock::now() < deadline) {
       int status = 0;
       const pid_t done = waitpid(pid_, &status, WNOHANG);

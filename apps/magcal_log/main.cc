@@ -295,10 +295,10 @@ int main(int argc, char** argv) {
   if (counts.seq_missing > 0 || counts.seq_restarts > 0) {
     std::fprintf(
         stderr,
-        "  sequence: %lld samples missing in %lld gaps (dropped or corrupted on the "
+        "  sequence: %lld sample%s missing in %lld gap%s (dropped or corrupted on the "
         "wire)%s\n",
-        static_cast<long long>(counts.seq_missing),
-        static_cast<long long>(counts.seq_gaps),
+        static_cast<long long>(counts.seq_missing), counts.seq_missing == 1 ? "" : "s",
+        static_cast<long long>(counts.seq_gaps), counts.seq_gaps == 1 ? "" : "s",
         counts.seq_restarts > 0
             ? (", " + std::to_string(counts.seq_restarts) + " restarts").c_str()
             : "");

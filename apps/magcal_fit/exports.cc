@@ -41,8 +41,9 @@ int run_apply(const std::string& calibration_path, const std::string& input,
   magcal::Calibration calibration;
   std::string error;
   if (!magcal::load_calibration(calibration_path, &calibration, &error)) {
-    std::fprintf(stderr, "magcal_fit: --apply %s: %s\n", calibration_path.c_str(),
-                 error.c_str());
+    // load_calibration's message already names the file ("cannot open 'CAL': ...",
+    // "CAL: field 'offset' ..."): print it as is, so the path appears once.
+    std::fprintf(stderr, "magcal_fit: %s\n", error.c_str());
     return 1;
   }
   std::ios::sync_with_stdio(false);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <ostream>
 #include <string>
 
 #include "magcal/fit.h"
@@ -23,8 +24,12 @@ struct Recording {
   double max_rms_after_percent;
 };
 
-std::ostream& operator<<(std::ostream& out, const Recording& recording) {
-  return out << recording.path;
+// The recording's file stem ("full-sphere_hmc5883l"), as gtest prints the parameter.
+// The suite keeps gtest's numeric names (/0, /1...) on purpose: gtest_discover_tests
+// then names each ctest test ".../CalibratesOrRefusesClearly/<stem>". With a custom name
+// generator CMake cannot strip the "# GetParam() = ..." comment and keeps it in the name.
+void PrintTo(const Recording& recording, std::ostream* out) {
+  *out << std::filesystem::path(recording.path).stem().string();
 }
 
 class RealData : public ::testing::TestWithParam<Recording> {};
@@ -65,18 +70,12 @@ INSTANTIATE_TEST_SUITE_P(
         Recording{"qmc5883l_gy273/noisy_raw_data.csv", true, 8.0},
         Recording{"hmc5843_magcal/mag.txt", true, 3.0},
         Recording{"counts_ellipsoid_fit_python/mag_out.txt", true, 3.0},
-        Recording{"broad_trial21/21_undisturbed_fast_combined_mag.csv", true, 3.0}),
-    [](const auto& info) {
-      std::string name = info.param.path;
-      for (char& c : name) {
-        if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-      }
-      return name;
-    });
+        Recording{"broad_trial21/21_undisturbed_fast_combined_mag.csv", true, 3.0}));
 
 TEST(RealData, RollAndTiltIsEitherGoodOrRefused) {
   // 45/90 degree roll and tilt: partial coverage (about 35 % of the cells). Either a
-  // refusal that says what to do (coverage and the hint), or a fit that meets the clean-sensor figure.
+  // refusal that says what to do (coverage and the hint), or a fit that meets the
+  // clean-sensor figure.
   const std::filesystem::path path =
       std::filesystem::path(MAGCAL_REAL_DATA_DIR) /
       "hmc5883l_sensor_fusion/roll-and-tilt-at-45-90_hmc5883l.csv";

@@ -540,6 +540,14 @@ struct RealCase {
   bool has_time;
 };
 
+// The file stem ("full-sphere_hmc5883l"), as gtest prints the parameter. The suite keeps
+// gtest's numeric names (/0, /1...) on purpose: gtest_discover_tests then names each
+// ctest test ".../ReadsEverySample/<stem>". With a custom name generator CMake keeps the
+// "# GetParam() = <bytes>" comment in the name.
+void PrintTo(const RealCase& c, std::ostream* out) {
+  *out << std::filesystem::path(c.file).stem().string();
+}
+
 class RealDataTest : public ::testing::TestWithParam<RealCase> {};
 
 TEST_P(RealDataTest, ReadsEverySample) {
@@ -632,14 +640,7 @@ INSTANTIATE_TEST_SUITE_P(
                  "mx",
                  {6242, 980, 3872},
                  4,
-                 false}),
-    [](const ::testing::TestParamInfo<RealCase>& info) {
-      std::string name = info.param.file.substr(info.param.file.find('/') + 1);
-      for (char& c : name) {
-        if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-      }
-      return name;
-    });
+                 false}));
 
 TEST(RealDataTest, AccelerometerFileHasNoMagnetometerColumns) {
   const std::string path = RealFile("hmc5883l_sensor_fusion/full-sphere_mpu6050.csv");

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 namespace magcal::internal {
 namespace {
@@ -109,11 +110,15 @@ bool solve_linear(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
 }  // namespace
 
 FitStatus check_degenerate(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
-                           std::int64_t min_samples, std::string* message) {
-  auto fail = [message](FitStatus status, std::string why) {
+                           std::int64_t min_samples, std::string* message,
+                           std::int64_t* sample) {
+  auto fail = [message, sample](FitStatus status, std::string why,
+                                std::int64_t index = -1) {
     if (message != nullptr) *message = std::move(why);
+    if (sample != nullptr) *sample = index;
     return status;
   };
+  if (sample != nullptr) *sample = -1;
   const Eigen::Index n = raw.cols();
   if (n < min_samples || n < 1) {
     return fail(FitStatus::kTooFewSamples,
@@ -124,7 +129,42 @@ FitStatus check_degenerate(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   for (Eigen::Index i = 0; i < n; ++i) {
     if (!raw.col(i).allFinite()) {
       return fail(FitStatus::kDegenerate,
-                  "sample " + std::to_string(i) + " has a non-finite value");
+                  "sample " + std::to_string(i) + " has a non-finite value", i);
+    }
+  }
+  // Magnitudes as the largest absolute component: exact whatever the values (no square
+  // to overflow) and within sqrt(3) of the norm. The median is the typical magnitude.
+  {
+    std::vector<double> sizes(static_cast<std::size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) {
+      sizes[static_cast<std::size_t>(i)] = raw.col(i).cwiseAbs().maxCoeff();
+    }
+    auto middle = sizes.begin() + static_cast<std::ptrdiff_t>(n / 2);
+    std::nth_element(sizes.begin(), middle, sizes.end());
+    const double typical = *middle;
+    if (typical == 0.0) {
+      return fail(FitStatus::kDegenerate,
+                  "more than half of the samples are (0, 0, 0): the sensor was not "
+                  "read; check its wiring, power and data-ready handling");
+    }
+    if (!(typical >= kMinTypicalMagnitude && typical <= kMaxTypicalMagnitude)) {
+      return fail(FitStatus::kDegenerate,
+                  format("the typical sample magnitude %.3g is outside %.0e to %.0e: "
+                         "these are not magnetometer readings in any unit; check the "
+                         "columns and the unit",
+                         typical, kMinTypicalMagnitude, kMaxTypicalMagnitude));
+    }
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double size = raw.col(i).cwiseAbs().maxCoeff();
+      if (size > kMaxMagnitudeOverTypical * typical) {
+        return fail(FitStatus::kDegenerate,
+                    "sample " + std::to_string(i) +
+                        format(" has magnitude %.3g, %.3g times the typical %.3g: not a "
+                               "field reading (a magnetometer's range is about 100 "
+                               "times the Earth's field); remove it",
+                               size, size / typical, typical),
+                    i);
+      }
     }
   }
   // One pass, no N-sized temporaries (10^6 samples must stay within the memory budget).
@@ -144,7 +184,8 @@ FitStatus check_degenerate(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   const Eigen::Vector3d sd = eigen.eigenvalues().cwiseMax(0.0).cwiseSqrt();
   if (!(sd(2) > kIdenticalRelativeSpread * magnitude) || sd(2) == 0.0) {
     return fail(FitStatus::kDegenerate,
-                "all samples are identical: the sensor output did not change");
+                "all samples are identical (to 1 part in 1e12): the sensor output did "
+                "not change");
   }
   if (sd(2) < kStaticRelativeSpread * magnitude) {
     return fail(FitStatus::kDegenerate,

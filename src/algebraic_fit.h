@@ -3,9 +3,8 @@
 #ifndef MAGCAL_SRC_ALGEBRAIC_FIT_H_
 #define MAGCAL_SRC_ALGEBRAIC_FIT_H_
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "magcal/fit.h"
 
@@ -24,10 +23,26 @@ struct AlgebraicFit {
 // Fits `model` (kSphere, kDiagonal or kSymmetric) to raw samples (3 x N).
 AlgebraicFit algebraic_fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model);
 
-// Checks the sample scatter for the degenerate cases (identical, collinear, coplanar,
-// static noise). Returns kOk or kDegenerate / kTooFewSamples with a message.
+// Checks the samples before any arithmetic that could overflow: values no magnetometer
+// reads (non-finite; a typical magnitude outside kMinTypicalMagnitude..
+// kMaxTypicalMagnitude; one sample kMaxMagnitudeOverTypical times the typical; most
+// samples exactly zero), then the scatter's degenerate cases (identical, collinear,
+// coplanar, static noise). Returns kOk, or kDegenerate / kTooFewSamples with a message;
+// *sample (may be null) is the column the refusal is about, -1 when it is about all.
 FitStatus check_degenerate(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
-                           std::int64_t min_samples, std::string* message);
+                           std::int64_t min_samples, std::string* message,
+                           std::int64_t* sample = nullptr);
+
+// Range of typical sample magnitudes (the median of the largest absolute component)
+// accepted. Magnetometer logs span about 1e-5 (tesla) to 1e5 (nanotesla, raw counts);
+// 1e+-20 leaves room for any unit while keeping every square and fourth power in the
+// fits far from double overflow and underflow.
+inline constexpr double kMinTypicalMagnitude = 1e-20;
+inline constexpr double kMaxTypicalMagnitude = 1e20;
+// A sample larger than this multiple of the typical magnitude is not a field reading: a
+// magnetometer's range is about 100 times the Earth's field (AK8963: 4912 uT), so 1e4
+// leaves a factor of 100 for offsets and disturbances.
+inline constexpr double kMaxMagnitudeOverTypical = 1e4;
 
 }  // namespace magcal::internal
 

@@ -312,8 +312,9 @@ bool FitOptions::Validate(std::string* error) const {
   }
   if (!std::isfinite(loss_scale)) return fail("loss_scale must be finite");
   if (field_strength.has_value() &&
-      (!std::isfinite(*field_strength) || *field_strength <= 0.0)) {
-    return fail("field_strength must be a positive finite number");
+      !(*field_strength >= internal::kMinTypicalMagnitude &&
+        *field_strength <= internal::kMaxTypicalMagnitude)) {
+    return fail("field_strength must be a positive number between 1e-20 and 1e20");
   }
   if (!(max_heading_error_deg > 0.0) || !std::isfinite(max_heading_error_deg)) {
     return fail("max_heading_error_deg must be a positive finite number of degrees");
@@ -345,6 +346,10 @@ std::string FitSummary::BriefReport() const {
                        rms_after_percent);
   out << printf_string("noise sigma: %.4g, loss scale: %.4g, outliers: %zu\n",
                        noise_sigma, loss_scale, outlier_indices.size());
+  if (!saturated_indices.empty()) {
+    out << "saturated: " << saturated_indices.size() << " left out (" << saturation
+        << ")\n";
+  }
   out << printf_string("predicted heading error: %.3g deg RMS\n",
                        predicted_heading_error_deg);
   out << printf_string("coverage: %.0f %% of %d cells", 100.0 * coverage.fraction,
@@ -357,7 +362,10 @@ std::string FitSummary::BriefReport() const {
   return out.str();
 }
 
-FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& options) {
+namespace {
+
+FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                    const FitOptions& options) {
   FitSummary summary;
   summary.model = options.model;
   std::string message;
@@ -366,8 +374,8 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
                    "invalid options: " + message);
   }
   summary.samples_used = raw.cols();
-  const FitStatus degenerate =
-      internal::check_degenerate(raw, options.min_samples, &message);
+  const FitStatus degenerate = internal::check_degenerate(
+      raw, options.min_samples, &message, &summary.offending_sample);
   if (degenerate != FitStatus::kOk) {
     return failure(std::move(summary), degenerate, message);
   }
@@ -518,9 +526,13 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
   summary.rms_after_percent = 100.0 * summary.rms_after / field;
 
   std::string invalid;
-  if (!calibration.Validate(&invalid) || !std::isfinite(summary.rms_after)) {
+  if (!calibration.Validate(&invalid)) {
     return failure(std::move(summary), FitStatus::kNoConvergence,
                    "the fit produced an invalid calibration: " + invalid);
+  }
+  if (!std::isfinite(summary.rms_after)) {
+    return failure(std::move(summary), FitStatus::kNoConvergence,
+                   "the calibrated magnitudes are not finite");
   }
 
   // Coverage of the calibrated directions. The closest-point direction u* is the
@@ -576,6 +588,104 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
       to_string(summary.model), static_cast<long long>(raw.cols()),
       summary.predicted_heading_error_deg, 100.0 * summary.coverage.fraction);
   return summary;
+}
+
+// An axis pinned at one extreme value (saturation, FitSummary::saturated_indices).
+struct Clip {
+  int axis = 0;
+  double value = 0.0;
+  std::vector<std::int64_t> samples;
+};
+
+// Fewest samples sharing an extreme value before they count as a plateau.
+constexpr std::size_t kMinClippedSamples = 10;
+// A clipped reading lies inside the ellipsoid by however far the field exceeded the
+// range; an unclipped reading at the extreme lies on it (noise pushes the extreme
+// outwards, so its median distance is >= 0). A plateau counts as clipped when its median
+// signed distance is below -kClipSigmas standard deviations of the median of n Gaussian
+// distances, 1.2533 sigma / sqrt(n): 5 gives a false alarm rate of 3e-7 per axis end
+// (at n = 10, a median below -2 sigma; at n = 200, below -0.44 sigma).
+constexpr double kClipSigmas = 5.0;
+constexpr double kMedianEfficiency = 1.2533;  // sqrt(pi / 2)
+
+// The plateaus of samples at each axis's minimum and maximum whose median signed
+// distance from the fitted ellipsoid is significantly negative (kClipSigmas).
+std::vector<Clip> find_clips(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                             const Calibration& calibration, double noise_sigma) {
+  std::vector<Clip> clips;
+  const Ellipsoid ellipsoid{calibration.offset,
+                            calibration.field_strength * calibration.soft_iron.inverse()};
+  const internal::EllipsoidProjector projector(ellipsoid);
+  if (!projector.valid() || !(noise_sigma > 0.0)) return clips;
+  const Eigen::Vector3d lowest = raw.rowwise().minCoeff();
+  const Eigen::Vector3d highest = raw.rowwise().maxCoeff();
+  for (int axis = 0; axis < 3; ++axis) {
+    for (double value : {lowest(axis), highest(axis)}) {
+      Clip clip{axis, value, {}};
+      for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+        if (raw(axis, i) == value) clip.samples.push_back(static_cast<std::int64_t>(i));
+      }
+      if (clip.samples.size() < kMinClippedSamples) continue;
+      std::vector<double> distances;
+      distances.reserve(clip.samples.size());
+      for (std::int64_t index : clip.samples) {
+        distances.push_back(projector.project(raw.col(index)).signed_distance);
+      }
+      auto middle = distances.begin() + static_cast<std::ptrdiff_t>(distances.size() / 2);
+      std::nth_element(distances.begin(), middle, distances.end());
+      const double median_sd = kMedianEfficiency * noise_sigma /
+                               std::sqrt(static_cast<double>(distances.size()));
+      if (*middle < -kClipSigmas * median_sd) clips.push_back(std::move(clip));
+    }
+  }
+  return clips;
+}
+
+}  // namespace
+
+FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& options) {
+  FitSummary summary = fit_once(raw, options);
+  // Statuses that come with a fitted ellipsoid (for diagnosis or use) can reveal
+  // clipping.
+  const bool fitted = summary.ok() || summary.status == FitStatus::kIllConditioned ||
+                      summary.status == FitStatus::kHeadingErrorTooLarge;
+  if (!fitted) return summary;
+  const std::vector<Clip> clips =
+      find_clips(raw, summary.calibration, summary.noise_sigma);
+  if (clips.empty()) return summary;
+
+  // Refit without the clipped readings; indices in the refit map back through `kept`.
+  std::vector<std::uint8_t> clipped(static_cast<std::size_t>(raw.cols()), 0);
+  std::string description;
+  for (const Clip& clip : clips) {
+    for (std::int64_t index : clip.samples) clipped[static_cast<std::size_t>(index)] = 1;
+    if (!description.empty()) description += ", ";
+    description += printf_string("%c at %.6g (%zu samples)", "xyz"[clip.axis], clip.value,
+                                 clip.samples.size());
+  }
+  std::vector<std::int64_t> kept;
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    if (clipped[static_cast<std::size_t>(i)] == 0) kept.push_back(i);
+  }
+  Eigen::Matrix3Xd unclipped(3, static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    unclipped.col(static_cast<Eigen::Index>(k)) = raw.col(kept[k]);
+  }
+  FitSummary refit = fit_once(unclipped, options);
+  for (std::int64_t& index : refit.outlier_indices) {
+    index = kept[static_cast<std::size_t>(index)];
+  }
+  if (refit.offending_sample >= 0) {
+    refit.offending_sample = kept[static_cast<std::size_t>(refit.offending_sample)];
+  }
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    if (clipped[static_cast<std::size_t>(i)] != 0) refit.saturated_indices.push_back(i);
+  }
+  refit.saturation = description;
+  refit.message += "; left out " + std::to_string(refit.saturated_indices.size()) +
+                   " saturated readings (" + description +
+                   "): the field exceeded the sensor's range there";
+  return refit;
 }
 
 }  // namespace magcal

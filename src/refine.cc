@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <string>
 #include <vector>
 
 namespace magcal::internal {
@@ -211,9 +212,18 @@ RefineResult finish(const ceres::Solver::Summary& summary, Model model,
   result.report = verbose ? summary.FullReport() : summary.BriefReport();
   result.final_cost = summary.final_cost;
   result.ellipsoid = from_parameters(model, parameters.data());
-  const bool usable = summary.termination_type == ceres::CONVERGENCE ||
-                      summary.termination_type == ceres::NO_CONVERGENCE;
-  if (!usable) {
+  // NO_CONVERGENCE is the iteration cap: the estimate is not the maximum-likelihood
+  // one, so neither it nor the covariance computed at it may be reported.
+  if (summary.termination_type == ceres::NO_CONVERGENCE) {
+    const std::size_t iterations = summary.iterations.size() - 1;
+    result.message =
+        "the refinement did not converge within " + std::to_string(iterations) +
+        (iterations == 1 ? " iteration (" : " iterations (") + summary.message +
+        "): the samples may not lie on one ellipsoid (did the field change during the "
+        "log?)";
+    return result;
+  }
+  if (summary.termination_type != ceres::CONVERGENCE) {
     result.message = "the refinement failed: " + summary.message;
     return result;
   }

@@ -85,7 +85,7 @@ struct RefineOptions {
 };
 
 struct RefineResult {
-  bool success = false;  // converged (or hit the iteration cap) with a valid ellipsoid
+  bool success = false;  // converged (not just stopped at the cap), valid ellipsoid
   std::string message;   // why not, when !success
   Ellipsoid ellipsoid;
   int iterations = 0;

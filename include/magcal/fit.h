@@ -49,7 +49,8 @@ struct FitOptions {
   // (1.4826 x the median distance) from the algebraic fit, re-estimated after the robust
   // fit (Huber at 2 sigma loses about 1 % of variance on clean data).
   double loss_scale = 0.0;
-  // Local field strength in the units the user wants h in (e.g. 48.5 uT). Unset: W is
+  // Local field strength in the units the user wants h in (e.g. 48.5 uT), between
+  // 1e-20 and 1e20 (any unit; outside, |h|^2 would leave double range). Unset: W is
   // normalised to det(W) = 1 and field_strength is the fitted radius in raw units.
   std::optional<double> field_strength;
   // Refuse when the predicted RMS heading error exceeds this, in degrees. 1 degree is
@@ -84,7 +85,8 @@ enum class FitStatus {
   kOk,                    // calibration usable
   kInvalidOptions,        // FitOptions::Validate failed
   kTooFewSamples,         // fewer than min_samples
-  kDegenerate,            // identical, collinear, coplanar samples or static noise
+  kDegenerate,            // identical, collinear, coplanar samples, static noise, or
+                          // values no magnetometer reads (non-finite, out of range)
   kNotEllipsoid,          // the fitted quadric is not an ellipsoid
   kNoConvergence,         // the refinement failed or produced non-finite numbers
   kIllConditioned,        // the data cannot pin down the model's parameters
@@ -98,6 +100,9 @@ struct FitSummary {
   // One or two sentences a user can act on, e.g. "coverage 31 %: rotate about the X
   // axis".
   std::string message;
+  // The sample (column of the input) a refusal is about, e.g. one whose magnitude no
+  // magnetometer reads; -1 when the refusal is about the data as a whole.
+  std::int64_t offending_sample = -1;
 
   // Valid only when status == kOk (also filled, for diagnosis, for kHeadingErrorTooLarge
   // and kIllConditioned; never use it then).
@@ -122,6 +127,14 @@ struct FitSummary {
   // units; 0 for Loss::kNone).
   std::vector<std::int64_t> outlier_indices;
   double loss_scale = 0.0;
+
+  // Saturation: samples at an axis's extreme value that lie inside the fitted ellipsoid,
+  // i.e. readings clipped at the sensor's range (a magnet or iron too close, or the
+  // range set too small). They are left out and the model refitted; the coverage and
+  // the predicted heading error then describe what the clipping left. Column indices
+  // into the input, and a description such as "x at 4912 (945 samples)".
+  std::vector<std::int64_t> saturated_indices;
+  std::string saturation;
 
   // Solver.
   int iterations = 0;

@@ -683,8 +683,8 @@ FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& 
   }
   refit.saturation = description;
   refit.message += "; left out " + std::to_string(refit.saturated_indices.size()) +
-                   " saturated readings (" + description +
-                   "): the field exceeded the sensor's range there";
+                   " saturated readings, " + description +
+                   ": the field exceeded the sensor's range there";
   return refit;
 }
 

@@ -205,6 +205,8 @@ std::string to_json(const Calibration& calibration, const FitSummary* summary,
     f["noise_sigma"] = number(summary->noise_sigma);
     f["loss_scale"] = number(summary->loss_scale);
     f["outliers"] = summary->outlier_indices.size();
+    f["saturated"] = summary->saturated_indices.size();
+    f["saturation"] = summary->saturation;
     f["iterations"] = summary->iterations;
     f["termination"] = summary->termination;
     f["predicted_heading_error_deg"] = number(summary->predicted_heading_error_deg);

@@ -325,6 +325,21 @@ std::vector<BadInput> BadInputs() {
        },
        {}},
       {"identical samples", write("mx,my,mz\n" + Lines(50, "10,20,30\n")), {}},
+      {"one 1e8 value (no field reading)", write(one_bad("1e8,2.0,3.0")), {}},
+      {"every value times 1e-25 (no unit)",
+       write([good] {
+         // Each number of the good log with e-25 appended: 1e-24-sized readings.
+         std::string t;
+         bool header = true;
+         for (char ch : good) {
+           if (!header && (ch == ',' || ch == '\n')) t += "e-25";
+           if (ch == '\n') header = false;
+           t += ch;
+         }
+         return t;
+       }()),
+       {}},
+      {"most samples (0, 0, 0)", write(GoodLog(200) + Lines(300, "0,0,0\n")), {}},
       {"coplanar samples (z constant)",
        write(good.substr(0, 15) +
              [] {

@@ -205,7 +205,15 @@ int run(const Flags& flags) {
     return usage_error(summary.message);
   }
   if (!summary.ok()) {
-    std::fprintf(stderr, "magcal_fit: %s: cannot calibrate (%s): %s\n", name.c_str(),
+    // A refusal about one sample names its line, as the reader's messages do.
+    std::string where = name;
+    const std::int64_t sample = summary.offending_sample;
+    if (sample >= 0 && static_cast<std::size_t>(sample) < samples.line_numbers.size()) {
+      where += ": line " +
+               std::to_string(samples.line_numbers[static_cast<std::size_t>(sample)]) +
+               " (sample " + std::to_string(sample) + ")";
+    }
+    std::fprintf(stderr, "magcal_fit: %s: cannot calibrate (%s): %s\n", where.c_str(),
                  magcal::to_string(summary.status), summary.message.c_str());
     if (flags.verbose) std::fprintf(stderr, "%s", summary.BriefReport().c_str());
     return kExitCannotCalibrate;

@@ -4,7 +4,7 @@ include(GoogleTest)
 set(MAGCAL_REAL_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data/real" CACHE PATH
     "Folder of real recordings (../shared/data/real); tests skip when it is absent")
 
-# magcal_add_test(<name> SOURCES <files...> [LIBRARIES <targets...>] [LABELS <labels...>])
+# magcal_add_test(<name> SOURCES <files...> [LIBRARIES <targets...>] [LABELS <label>])
 # One GoogleTest executable, discovered test by test by ctest.
 function(magcal_add_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBRARIES;LABELS" ${ARGN})
@@ -16,8 +16,18 @@ function(magcal_add_test name)
   target_compile_definitions(${name} PRIVATE
     MAGCAL_REAL_DATA_DIR="${MAGCAL_REAL_DATA_DIR}"
     MAGCAL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  set(labels unit ${ARG_LABELS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${labels}")
+  # One label per test: gtest_discover_tests expands PROPERTIES once more, so a list
+  # ("unit;slow") would reach set_tests_properties as LABELS unit plus a stray "slow".
+  # Tests without a LABELS argument are "unit"; scripts/test selects by -LE slow.
+  set(label unit)
+  if(ARG_LABELS)
+    list(GET ARG_LABELS 0 label)
+    list(LENGTH ARG_LABELS label_count)
+    if(label_count GREATER 1)
+      message(FATAL_ERROR "magcal_add_test(${name}): one label only")
+    endif()
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
 endfunction()
 
 # Test support shared by the suites: the Cramer-Rao bound and the accuracy checks
@@ -47,6 +57,7 @@ if(TARGET magcal_sim)
 endif()
 magcal_add_test(algebraic_fit_test SOURCES algebraic_fit_test.cc)
 magcal_add_test(fit_test SOURCES fit_test.cc)
+magcal_add_test(fit_failure_test SOURCES fit_failure_test.cc)
 magcal_add_test(protocol_test SOURCES protocol_test.cc)
 magcal_add_test(read_test SOURCES read_test.cc)
 magcal_add_test(json_test SOURCES json_test.cc)

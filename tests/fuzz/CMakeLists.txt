@@ -22,6 +22,7 @@ endfunction()
 magcal_add_fuzzer(fuzz_read fuzz_read.cc)
 magcal_add_fuzzer(fuzz_calibration_json fuzz_calibration_json.cc)
 magcal_add_fuzzer(fuzz_protocol fuzz_protocol.cc)
+magcal_add_fuzzer(fuzz_fit fuzz_fit.cc)
 
 # One target name per line, for scripts/lib/test-fuzz.sh.
 list(JOIN magcal_fuzzers "\n" fuzzer_lines)

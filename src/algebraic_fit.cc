@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include "refine.h"
+
 namespace magcal::internal {
 namespace {
 
@@ -39,18 +41,6 @@ std::string format(const char* fmt, double a, double b = 0.0, double c = 0.0) {
   char buffer[256];
   std::snprintf(buffer, sizeof(buffer), fmt, a, b, c);
   return buffer;
-}
-
-// Number of unknowns in the linear system of each model.
-int unknowns(Model model) {
-  switch (model) {
-    case Model::kSphere:
-      return 4;
-    case Model::kDiagonal:
-      return 6;
-    default:
-      return 9;
-  }
 }
 
 // Design-matrix row for normalised sample x; the right-hand side is |x|^2.
@@ -214,7 +204,8 @@ FitStatus check_degenerate(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
 AlgebraicFit algebraic_fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model) {
   AlgebraicFit result;
   if (model == Model::kAuto) model = Model::kSymmetric;
-  const int k = unknowns(model);
+  // One unknown of the linear system per model parameter (4, 6 or 9).
+  const int k = parameter_count(model);
   if (raw.cols() < k + 1) {
     result.status = FitStatus::kTooFewSamples;
     result.message = "only " + std::to_string(raw.cols()) + " samples, the " +

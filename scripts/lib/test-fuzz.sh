@@ -2,7 +2,7 @@
 # Stage of scripts/test: builds the libFuzzer targets (preset `fuzz`: clang, ASan + UBSan)
 # and runs each for a bounded time from its committed seed corpus. Fails on any crash,
 # sanitizer report, leak, timeout or out-of-memory.
-#   MAGCAL_FUZZ_SECONDS=N   seconds per target (default 30)
+#   MAGCAL_FUZZ_SECONDS=N   seconds per target (default 60)
 #   MAGCAL_FUZZ_KEEP=DIR    keep the corpora libFuzzer grows in DIR/<target> (default: a
 #                           temporary folder, removed afterwards)
 # Targets are listed by tests/fuzz/CMakeLists.txt in build/fuzz/tests/fuzz/fuzzers.txt;
@@ -10,7 +10,7 @@
 set -euo pipefail
 source "$(dirname "$0")/common.sh"
 
-seconds="${MAGCAL_FUZZ_SECONDS:-30}"
+seconds="${MAGCAL_FUZZ_SECONDS:-60}"
 configure_and_build fuzz
 fuzz_dir="$MAGCAL_ROOT/build/fuzz/tests/fuzz"
 work="$(mktemp -d)"

@@ -58,6 +58,46 @@ double median_relative_residual(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   return *middle;
 }
 
+// The algebraic fit is least squares on a quartic residual, so a few percent of gross
+// readings (an HMC5883L's -4096 overflow marker, a burst next to a magnet) can pull it
+// off the ellipsoid. When the start fails it is retried without the samples farther than
+// this multiple of the median distance from the coordinate-wise median. 5: well above the
+// spread of distances on the ellipsoids the suites use (semi-axes within a factor 2.3, so
+// with even coverage no sample is beyond 2.3 median distances); and the retry runs only
+// after the plain fit failed, so clean data with uneven dwell never reach it.
+constexpr double kGrossDistanceRatio = 5.0;
+
+// The samples within kGrossDistanceRatio median distances of the coordinate-wise median.
+Eigen::Matrix3Xd without_gross_samples(const Eigen::Ref<const Eigen::Matrix3Xd>& raw) {
+  const std::size_t n = static_cast<std::size_t>(raw.cols());
+  std::vector<double> values(n);
+  auto median = [&values, n]() {
+    auto middle = values.begin() + static_cast<std::ptrdiff_t>(n / 2);
+    std::nth_element(values.begin(), middle, values.end());
+    return *middle;
+  };
+  Eigen::Vector3d centre;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (std::size_t i = 0; i < n; ++i)
+      values[i] = raw(axis, static_cast<Eigen::Index>(i));
+    centre(axis) = median();
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    values[i] = (raw.col(static_cast<Eigen::Index>(i)) - centre).norm();
+  }
+  std::vector<double> distances = values;
+  const double limit = kGrossDistanceRatio * median();
+  Eigen::Index kept = 0;
+  for (double d : distances) kept += d <= limit ? 1 : 0;
+  Eigen::Matrix3Xd trimmed(3, kept);
+  kept = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (distances[i] <= limit)
+      trimmed.col(kept++) = raw.col(static_cast<Eigen::Index>(i));
+  }
+  return trimmed;
+}
+
 // 1.4826 MAD estimates a Gaussian sigma robustly (consistency factor 1 / Phi^-1(3/4)).
 constexpr double kMadToSigma = 1.4826;
 // Huber's default scale in noise sigmas: 2 sigma loses about 5 % efficiency (FitOptions).
@@ -398,12 +438,30 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   // projected onto it), unless the user asked for one of them explicitly.
   const Model start_model =
       options.model == Model::kAuto ? Model::kSymmetric : options.model;
-  const internal::AlgebraicFit algebraic = internal::algebraic_fit(raw, start_model);
+  internal::AlgebraicFit algebraic = internal::algebraic_fit(raw, start_model);
+  double median_residual =
+      algebraic.status == FitStatus::kOk
+          ? median_relative_residual(raw, algebraic.centre, algebraic.shape)
+          : std::numeric_limits<double>::infinity();
+  if (!(median_residual <= kMaxMedianRelativeResidual)) {
+    // A few gross readings can throw the (non-robust) algebraic fit off: retry without
+    // them. The refinement below still sees every sample.
+    const Eigen::Matrix3Xd trimmed = without_gross_samples(raw);
+    if (trimmed.cols() < raw.cols() && trimmed.cols() >= options.min_samples) {
+      const internal::AlgebraicFit retry = internal::algebraic_fit(trimmed, start_model);
+      if (retry.status == FitStatus::kOk) {
+        const double residual = median_relative_residual(raw, retry.centre, retry.shape);
+        if (residual <= kMaxMedianRelativeResidual) {
+          algebraic = retry;
+          median_residual = residual;
+        }
+      }
+    }
+  }
   if (algebraic.status != FitStatus::kOk) {
     return failure(std::move(summary), algebraic.status, algebraic.message);
   }
   const Ellipsoid start{algebraic.centre, algebraic.shape};
-  const double median_residual = median_relative_residual(raw, start.centre, start.shape);
   if (median_residual > kMaxMedianRelativeResidual) {
     return failure(std::move(summary), FitStatus::kDegenerate,
                    printf_string("the samples do not lie on an ellipsoid (median "

@@ -217,6 +217,30 @@ TEST(FitFailureStages, CovarianceRefusesSingularOrNonFiniteInformation) {
   EXPECT_TRUE((covariance.array() == 42.0).all());  // untouched on failure
 }
 
+TEST(FitFailure, GrossReadingsDoNotBreakTheAlgebraicStart) {
+  // 200 HMC5883L-style overflow markers (-4096 on every axis, 21 radii away) among
+  // 14,326 samples in counts: the algebraic fit on everything misses the ellipsoid (its
+  // median distance is 16 % of the radius); the start retried without them succeeds,
+  // and the refinement flags them as outliers.
+  Eigen::Matrix3Xd raw = thesis().raw / 0.15;
+  std::vector<std::int64_t> markers;
+  for (int i = 0; i < 200; ++i) {
+    raw.col(50 * i).setConstant(-4096.0);
+    markers.push_back(50 * i);
+  }
+  const FitSummary s = fit(raw, FitOptions());
+  ASSERT_TRUE(s.ok()) << s.message;
+  EXPECT_EQ(s.outlier_indices, markers);
+  Calibration truth = thesis().truth;
+  truth.offset /= 0.15;
+  truth.soft_iron *= 0.15;
+  // Within 3 x the predicted error (for a chi-like error with mean square equal to the
+  // prediction's, a 3x excess has probability under 0.3 % even with one degree of
+  // freedom).
+  EXPECT_LT(internal::direction_error_deg(truth, s.calibration),
+            3.0 * s.predicted_heading_error_deg);
+}
+
 // Saturation: the field beyond the sensor's range reads as the range's limit.
 
 // The thesis data with axis x clipped at `fraction` of its maximum; returns the count.
@@ -249,8 +273,9 @@ TEST(FitSaturation, ClippedReadingsAreLeftOutAndReported) {
   for (std::int64_t index : s.saturated_indices) {
     ASSERT_EQ(raw(0, index), raw.row(0).maxCoeff());
   }
-  // Within 3x the predicted error (a 5 sigma event for a chi-like error over 9 params
-  // would be far rarer; the prediction covers what remains, not a model error).
+  // Within 3 x the predicted error (for a chi-like error with mean square equal to the
+  // prediction's, a 3x excess has probability under 0.3 % even with one degree of
+  // freedom).
   const double error = internal::direction_error_deg(thesis().truth, s.calibration);
   EXPECT_LT(error, 3.0 * s.predicted_heading_error_deg)
       << "predicted " << s.predicted_heading_error_deg;

@@ -168,6 +168,25 @@ void assess(const FitOptions& options, ModelFit* fit) {
   }
 }
 
+// Lack of fit of a restricted model, in degrees of heading (FitSummary::model_error_deg).
+// The RMS direction difference between the restricted and a larger fit has two
+// parts: the restriction's bias, and noise. For nested maximum-likelihood fits the noise
+// in the difference has the covariance of the larger fit minus that of the smaller
+// (Hausman), so its expected square is pred_larger^2 - pred_restricted^2; what the
+// measured square exceeds that by is the bias squared.
+double model_error_deg(const ModelFit& restricted, const ModelFit& larger) {
+  const Calibration a = internal::calibration_from(
+      restricted.ellipsoid.centre, restricted.ellipsoid.shape, false, 0.0);
+  const Calibration b = internal::calibration_from(larger.ellipsoid.centre,
+                                                   larger.ellipsoid.shape, false, 0.0);
+  const double difference = internal::direction_error_deg(b, a);
+  const double noise_square = std::max(
+      0.0, larger.predicted_heading_error_deg * larger.predicted_heading_error_deg -
+               restricted.predicted_heading_error_deg *
+                   restricted.predicted_heading_error_deg);
+  return std::sqrt(std::max(0.0, difference * difference - noise_square));
+}
+
 // Noise sigma, outliers and the objective of a fitted ellipsoid (fit_model()).
 void classify(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Loss loss,
               ModelFit* result) {
@@ -390,8 +409,12 @@ std::string FitSummary::BriefReport() const {
     out << "saturated: " << saturated_indices.size() << " left out (" << saturation
         << ")\n";
   }
-  out << printf_string("predicted heading error: %.3g deg RMS\n",
+  out << printf_string("predicted heading error: %.3g deg RMS",
                        predicted_heading_error_deg);
+  if (model_error_deg > 0.0) {
+    out << printf_string(" (of which model error %.3g deg)", model_error_deg);
+  }
+  out << "\n";
   out << printf_string("coverage: %.0f %% of %d cells", 100.0 * coverage.fraction,
                        coverage.cells);
   if (!coverage.hints.empty()) out << " (" << coverage.hints.front() << ")";
@@ -614,6 +637,44 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
       internal::calibration_covariance(chosen->ellipsoid.shape, chosen->theta_covariance,
                                        options.field_strength.has_value(), field);
   summary.predicted_heading_error_deg = chosen->predicted_heading_error_deg;
+  if (chosen->model != Model::kSymmetric) {
+    // The covariance sees only the noise in the restricted model's parameters, not that
+    // the model may not represent the ellipsoid: compare with the largest larger model
+    // the data pin down (symmetric, else diagonal for the sphere).
+    std::vector<ModelFit> references;
+    if (options.model != Model::kAuto) {
+      for (Model model : {Model::kSymmetric, Model::kDiagonal}) {
+        if (internal::parameter_count(model) <= internal::parameter_count(chosen->model))
+          continue;
+        references.push_back(
+            fit_model(raw, model, chosen->ellipsoid, options, options.loss, loss_scale));
+        if (references.back().ok) assess(options, &references.back());
+      }
+    }
+    const ModelFit* reference = nullptr;
+    for (const std::vector<ModelFit>* set : {&fits, &references}) {
+      for (const ModelFit& candidate : *set) {
+        const int size = internal::parameter_count(candidate.model);
+        if (candidate.ok && candidate.conditioned &&
+            size > internal::parameter_count(chosen->model) &&
+            (reference == nullptr ||
+             size > internal::parameter_count(reference->model))) {
+          reference = &candidate;
+        }
+      }
+    }
+    if (reference == nullptr) {
+      return failure(
+          std::move(summary), FitStatus::kIllConditioned,
+          printf_string("the %s model cannot be checked against a larger one (the data "
+                        "cannot pin one down, coverage %.0f %%): %s",
+                        to_string(chosen->model), 100.0 * summary.coverage.fraction,
+                        hint.c_str()));
+    }
+    summary.model_error_deg = model_error_deg(*chosen, *reference);
+    summary.predicted_heading_error_deg =
+        std::hypot(chosen->predicted_heading_error_deg, summary.model_error_deg);
+  }
   if (!summary.covariance.allFinite() ||
       !std::isfinite(summary.predicted_heading_error_deg) ||
       !std::isfinite(summary.noise_sigma)) {
@@ -630,6 +691,16 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
             "%.2g deg holds only if the model is exact there): %s",
             100.0 * summary.coverage.fraction, 100.0 * options.min_coverage,
             summary.predicted_heading_error_deg, hint.c_str()));
+  }
+  if (summary.predicted_heading_error_deg > options.max_heading_error_deg &&
+      summary.model_error_deg > chosen->predicted_heading_error_deg) {
+    return failure(
+        std::move(summary), FitStatus::kHeadingErrorTooLarge,
+        printf_string("predicted heading error %.2g deg RMS exceeds the %.2g deg limit: "
+                      "the %s model cannot represent this distortion (model error %.2g "
+                      "deg against a larger model); fit the symmetric model",
+                      summary.predicted_heading_error_deg, options.max_heading_error_deg,
+                      to_string(summary.model), summary.model_error_deg));
   }
   if (summary.predicted_heading_error_deg > options.max_heading_error_deg) {
     return failure(

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "magcal/simulate.h"
+#include "uncertainty.h"
 
 namespace magcal {
 namespace {
@@ -252,6 +253,79 @@ TEST(Fit, AutoFallsBackWhenTheFullMatrixIsNotPinnedDown) {
   const FitSummary automatic = fit(simulate(options).raw, fit_options);
   EXPECT_GT(symmetric.predicted_heading_error_deg, automatic.predicted_heading_error_deg);
   EXPECT_NE(automatic.model, Model::kSymmetric) << automatic.model_reason;
+}
+
+// The restricted models' lack of fit (FitSummary::model_error_deg). `rotated` gives a
+// soft iron with rotated axes (neither sphere nor diagonal holds); otherwise the truth is
+// exactly of `model`'s form.
+struct RestrictedTrials {
+  double rms_actual = 0.0, rms_predicted = 0.0;
+  int fitted = 0;
+};
+RestrictedTrials run_restricted(Model model, bool rotated, int trials) {
+  RestrictedTrials out;
+  for (int seed = 1; seed <= trials; ++seed) {
+    SimulationOptions options;
+    const Eigen::Vector3d axes = rotated ? Eigen::Vector3d(1.06, 0.97, 0.94)
+                                 : model == Model::kSphere
+                                     ? Eigen::Vector3d(1, 1, 1)
+                                     : Eigen::Vector3d(1.1, 0.95, 0.9);
+    const Eigen::Vector3d rotation =
+        rotated ? Eigen::Vector3d(0.2, 0.1, -0.15) : Eigen::Vector3d::Zero();
+    options.truth = make_distortion({-14.0, 0.4, -74.0}, axes, rotation, kField);
+    options.trajectory = Trajectory::kTumble;
+    options.samples = 3000;
+    options.seed = static_cast<std::uint64_t>(seed);
+    const Simulation simulation = simulate(options);
+    FitOptions fit_options;
+    fit_options.model = model;
+    fit_options.max_heading_error_deg = 90.0;  // measure, do not refuse
+    const FitSummary s = fit(simulation.raw, fit_options);
+    if (!s.ok()) continue;
+    const double actual = internal::direction_error_deg(simulation.truth, s.calibration);
+    out.rms_actual += actual * actual;
+    out.rms_predicted += s.predicted_heading_error_deg * s.predicted_heading_error_deg;
+    ++out.fitted;
+  }
+  out.rms_actual = std::sqrt(out.rms_actual / out.fitted);
+  out.rms_predicted = std::sqrt(out.rms_predicted / out.fitted);
+  return out;
+}
+
+TEST(Fit, RestrictedModelPredictsItsModelError) {
+  // Rotated soft iron: the diagonal model is off by about 0.7 deg, the sphere by 2.3, far
+  // above the noise (0.02): the prediction must carry the model error, which the
+  // parameter covariance alone cannot see. 10 trials; the model error is the same in
+  // each, so the RMS prediction matches the RMS error to the noise part (~3 %).
+  for (Model model : {Model::kSphere, Model::kDiagonal}) {
+    const RestrictedTrials t = run_restricted(model, true, 10);
+    ASSERT_EQ(t.fitted, 10) << to_string(model);
+    EXPECT_GT(t.rms_actual, 0.5) << to_string(model);
+    EXPECT_NEAR(t.rms_predicted / t.rms_actual, 1.0, 0.05) << to_string(model);
+  }
+  // Refused with the default 1 deg limit, naming the cause.
+  SimulationOptions options;
+  options.truth = thesis_truth();
+  FitOptions fit_options;
+  fit_options.model = Model::kDiagonal;
+  const FitSummary s = fit(simulate(options).raw, fit_options);
+  EXPECT_EQ(s.status, FitStatus::kHeadingErrorTooLarge) << s.message;
+  EXPECT_NE(s.message.find("cannot represent this distortion"), std::string::npos)
+      << s.message;
+}
+
+TEST(Fit, RestrictedModelThatHoldsIsNotPenalisedMuch) {
+  // The truth is of the model's form: the model-error estimate is noise, and only its
+  // positive part counts, so the prediction is conservative: 30 trials measured
+  // actual / predicted 0.85 (sphere) and 0.91 (diagonal). Bounds: the RMS over 30 trials
+  // of a ~3-degree-of-freedom chi error has a relative sd of about 7.5 %; 0.7 and 1.15
+  // are 2 sd beyond the measured ratios.
+  for (Model model : {Model::kSphere, Model::kDiagonal}) {
+    const RestrictedTrials t = run_restricted(model, false, 30);
+    ASSERT_EQ(t.fitted, 30) << to_string(model);
+    EXPECT_GT(t.rms_actual / t.rms_predicted, 0.7) << to_string(model);
+    EXPECT_LT(t.rms_actual / t.rms_predicted, 1.15) << to_string(model);
+  }
 }
 
 }  // namespace

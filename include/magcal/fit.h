@@ -146,8 +146,14 @@ struct FitSummary {
   // latent directions as nuisance, times the estimated noise variance. For the sphere and
   // diagonal models the fixed entries have zero variance.
   Eigen::Matrix<double, 9, 9> covariance = Eigen::Matrix<double, 9, 9>::Zero();
-  // Predicted RMS heading error over the sphere of field directions, degrees.
+  // Predicted RMS heading error over the sphere of field directions, degrees: the noise
+  // in the parameters and, for the sphere and diagonal models, model_error_deg.
   double predicted_heading_error_deg = 0.0;
+  // The heading error a restricted model (sphere, diagonal) adds because it cannot
+  // represent the ellipsoid the data lie on: the RMS direction difference from the
+  // largest larger model the data pin down (symmetric, else diagonal), less what noise
+  // explains of it (docs/bound.md). 0 for symmetric.
+  double model_error_deg = 0.0;
 
   Coverage coverage;
 

@@ -113,6 +113,52 @@ TEST(ApplyCalibration, RefusesInvalidCalibrationAndMissingInput) {
   EXPECT_NE(missing.message.find("/nonexistent/raw.csv"), std::string::npos);
 }
 
+// A calibration fitted on uT data must not be applied to a log in gauss: the numbers
+// would be 100 times off and the output header would still say uT.
+TEST(ApplyCalibration, RefusesInputInOtherUnits) {
+  const Calibration calibration = SomeCalibration();  // raw_units "uT"
+  std::istringstream gauss("mag_x_gauss,mag_y_gauss,mag_z_gauss\n0.1,0.2,0.3\n");
+  std::ostringstream output;
+  const ReadReport report = apply_calibration(gauss, ReadOptions(), calibration, output);
+  EXPECT_FALSE(report.ok());
+  EXPECT_NE(report.message.find("'uT'"), std::string::npos) << report.message;
+  EXPECT_NE(report.message.find("'gauss'"), std::string::npos) << report.message;
+  EXPECT_TRUE(output.str().empty()) << output.str();
+
+  // Unknown units on either side: applied, with a warning when only the calibration
+  // knows them.
+  std::istringstream unknown("mx,my,mz\n1,2,3\n");
+  std::ostringstream unknown_output;
+  const ReadReport unknown_report =
+      apply_calibration(unknown, ReadOptions(), calibration, unknown_output);
+  ASSERT_TRUE(unknown_report.ok()) << unknown_report.message;
+  EXPECT_NE(unknown_report.message.find("uT"), std::string::npos)
+      << unknown_report.message;
+  EXPECT_NE(unknown_output.str().find("\n2,"), std::string::npos);
+  Calibration no_units = calibration;
+  no_units.raw_units.clear();
+  std::istringstream gauss_again("mag_x_gauss,mag_y_gauss,mag_z_gauss\n0.1,0.2,0.3\n");
+  std::ostringstream no_units_output;
+  EXPECT_TRUE(
+      apply_calibration(gauss_again, ReadOptions(), no_units, no_units_output).ok());
+}
+
+// A valid calibration applied to a huge raw value (allowed by a raised max_abs_value)
+// can still overflow double: the row is refused with its input line, never written as
+// inf.
+TEST(ApplyCalibration, RefusesANonFiniteRowNamingTheLine) {
+  Calibration calibration;
+  calibration.soft_iron *= 1e40;
+  ReadOptions options;
+  options.max_abs_value = 1e300;
+  std::istringstream input("mx,my,mz\n1,2,3\n1e300,0,0\n4,5,6\n");
+  std::ostringstream output;
+  const ReadReport report = apply_calibration(input, options, calibration, output);
+  EXPECT_FALSE(report.ok());
+  EXPECT_NE(report.message.find("line 3"), std::string::npos) << report.message;
+  EXPECT_EQ(output.str().find("inf"), std::string::npos) << output.str();
+}
+
 TEST(ApplyCalibration, ReportsAnOutputThatCannotBeWritten) {
   std::istringstream input("1,2,3\n4,5,6\n");
   std::ostringstream output;

@@ -1,9 +1,9 @@
 #include "magcal/calibration.h"
 
+#include <gtest/gtest.h>
+
 #include <limits>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace magcal {
 namespace {
@@ -54,6 +54,46 @@ TEST(Calibration, ValidateRejectsEachBadField) {
   bad.field_strength = 0.0;
   EXPECT_FALSE(bad.Validate(&error));
   EXPECT_NE(error.find("field_strength"), std::string::npos);
+}
+
+// A hand-edited file with offset 1e200 and W = 1e200 I used to pass and make --apply
+// write -inf. Validate bounds magnitudes to what fit() can produce (Calibration's
+// kMax... constants), so W (m - b) stays finite in double.
+TEST(Calibration, ValidateBoundsMagnitudes) {
+  std::string error;
+  Calibration huge;
+  huge.offset.setConstant(1e200);
+  huge.soft_iron *= 1e200;
+  EXPECT_FALSE(huge.Validate(&error));
+  EXPECT_NE(error.find("offset"), std::string::npos) << error;
+
+  Calibration bad;
+  bad.soft_iron *= 1e200;
+  EXPECT_FALSE(bad.Validate(&error));
+  EXPECT_NE(error.find("soft_iron"), std::string::npos) << error;
+  bad = Calibration();
+  bad.soft_iron *= 1e-60;
+  EXPECT_FALSE(bad.Validate(&error));
+  EXPECT_NE(error.find("soft_iron"), std::string::npos) << error;
+  for (double field : {1e-30, 1e30}) {
+    bad = Calibration();
+    bad.field_strength = field;
+    EXPECT_FALSE(bad.Validate(&error)) << field;
+    EXPECT_NE(error.find("field_strength"), std::string::npos) << error;
+  }
+
+  // The extremes fit() accepts: typical magnitude 1e-20 with --field 1e20 gives
+  // W = 1e40 I; magnitudes 1e20 give offsets and field strengths of 1e20.
+  Calibration extreme;
+  extreme.soft_iron *= 1e40;
+  extreme.field_strength = 1e20;
+  extreme.offset.setConstant(-1e20);
+  EXPECT_TRUE(extreme.Validate(&error)) << error;
+  extreme.soft_iron = Eigen::Matrix3d::Identity() * 1e-40;
+  extreme.field_strength = 1e-20;
+  EXPECT_TRUE(extreme.Validate(&error)) << error;
+  const Eigen::Vector3d h = huge.apply(Eigen::Vector3d(1e9, 0, 0));
+  EXPECT_FALSE(h.allFinite());  // what the bound prevents
 }
 
 }  // namespace

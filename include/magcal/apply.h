@@ -22,10 +22,16 @@ namespace magcal {
 // both are empty). Values are printed with 9 significant digits. The output reads back
 // with read_samples().
 //
+// Units: when both calibration.raw_units and the units the input's header names are
+// known and differ (a calibration fitted on uT applied to gauss), nothing is written and
+// it fails with kMalformed naming both. When only the calibration knows its units, the
+// samples are written and report.message warns.
+//
 // Returns the reader's report (lines used, skipped and why). Fails with kInvalidOptions
 // when the calibration or the options are invalid, with kIoError when `output` cannot be
-// written, and as read_samples() does for the input; output written before a failure
-// stays written (the caller should discard it).
+// written, with kMalformed naming the line when a calibrated sample is not finite (a raw
+// value beyond ReadOptions' default max_abs_value), and as read_samples() does for the
+// input; output written before a failure stays written (the caller should discard it).
 ReadReport apply_calibration(std::istream& input, const ReadOptions& options,
                              const Calibration& calibration, std::ostream& output);
 // The same from a file; "-" reads standard input.

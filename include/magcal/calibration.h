@@ -11,29 +11,29 @@
 //      equals field_strength.
 //
 // Why W is symmetric: the fit sees only |h|, and |R W (m - b)| = |W (m - b)| for every
-// rotation R. Any general matrix A factors as A = R W (polar decomposition) with W = sqrt(A^T
-// A) symmetric positive definite, so the rotation part R is not observable from magnitude
-// alone. We fix it to the identity: W is then the unique correction that does not rotate
-// the sensor frame.
+// rotation R. Any general matrix A factors as A = R W (polar decomposition) with W =
+// sqrt(A^T A) symmetric positive definite, so the rotation part R is not observable from
+// magnitude alone. We fix it to the identity: W is then the unique correction that does
+// not rotate the sensor frame.
 //
 // Scale: when the field strength is given (magcal_fit --field F), W maps raw units to the
-// units of F and field_strength = F. Otherwise W is normalised to det(W) = 1, so calibrated
-// samples stay in the input's units, and field_strength is the fitted radius (the geometric
-// mean of the ellipsoid's semi-axes).
+// units of F and field_strength = F. Otherwise W is normalised to det(W) = 1, so
+// calibrated samples stay in the input's units, and field_strength is the fitted radius
+// (the geometric mean of the ellipsoid's semi-axes).
 //
-// The raw sample lives in the sensor frame of the magnetometer itself. For an MPU-9250 the
-// AK8963's axes differ from the accelerometer's (see docs/model.md); magcal does not
+// The raw sample lives in the sensor frame of the magnetometer itself. For an MPU-9250
+// the AK8963's axes differ from the accelerometer's (see docs/model.md); magcal does not
 // reorder axes.
 //
 // This header needs Eigen only: AHRS code that applies a calibration includes it alone.
 #ifndef MAGCAL_CALIBRATION_H_
 #define MAGCAL_CALIBRATION_H_
 
-#include <cmath>
-#include <string>
-
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
+#include <cmath>
+#include <cstdio>
+#include <string>
 
 namespace magcal {
 
@@ -59,20 +59,51 @@ struct Calibration {
     return soft_iron * (raw.colwise() - offset);
   }
 
-  // True when every number is finite, W is symmetric (to 1e-9 relative) and positive
-  // definite, and field_strength > 0. Otherwise false, with the reason in *error.
+  // Magnitude bounds checked by Validate(). fit() accepts typical sample magnitudes and
+  // field strengths of 1e-20 to 1e20 (FitOptions::field_strength), so a fitted offset and
+  // field strength stay near that range and W = field / radius within 1e-40 to 1e40. One
+  // decade of margin on each side covers a fitted radius a little off the typical
+  // magnitude. Within these bounds W (m - b) for |m| <= kMaxOffset stays below 1e63,
+  // finite in double (and |h|^2 too): a hand-edited 1e200 cannot turn into inf.
+  static constexpr double kMaxOffset = 1e21;          // |b_i|, raw units
+  static constexpr double kMinFieldStrength = 1e-21;  // calibrated units
+  static constexpr double kMaxFieldStrength = 1e21;   // calibrated units
+  static constexpr double kMinSoftIronScale = 1e-41;  // largest |W_ij|, lower bound
+  static constexpr double kMaxSoftIronScale = 1e41;   // largest |W_ij|, upper bound
+
+  // True when every number is finite and within the bounds above, W is symmetric (to
+  // 1e-9 relative) and positive definite, and field_strength > 0. Otherwise false, with
+  // the reason in *error.
   bool Validate(std::string* error) const {
-    auto fail = [error](const char* why) {
+    auto fail = [error](const std::string& why) {
       if (error != nullptr) *error = why;
       return false;
+    };
+    auto bound = [](double value) {
+      char text[16];
+      std::snprintf(text, sizeof(text), "%g", value);
+      return std::string(text);
     };
     if (!offset.allFinite()) return fail("offset has a non-finite value");
     if (!soft_iron.allFinite()) return fail("soft_iron has a non-finite value");
     if (!std::isfinite(field_strength) || field_strength <= 0.0) {
       return fail("field_strength must be a positive finite number");
     }
+    if (!(offset.cwiseAbs().maxCoeff() <= kMaxOffset)) {
+      return fail("offset has a value beyond +-" + bound(kMaxOffset) +
+                  " (no magnetometer reads that in any unit)");
+    }
+    if (!(field_strength >= kMinFieldStrength && field_strength <= kMaxFieldStrength)) {
+      return fail("field_strength must be between " + bound(kMinFieldStrength) + " and " +
+                  bound(kMaxFieldStrength));
+    }
     const double scale = soft_iron.cwiseAbs().maxCoeff();
     if (!(scale > 0.0)) return fail("soft_iron is zero");
+    if (!(scale >= kMinSoftIronScale && scale <= kMaxSoftIronScale)) {
+      return fail("soft_iron's largest entry must be between " +
+                  bound(kMinSoftIronScale) + " and " + bound(kMaxSoftIronScale) +
+                  " in magnitude");
+    }
     if ((soft_iron - soft_iron.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) {
       return fail("soft_iron is not symmetric");
     }

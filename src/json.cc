@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -180,7 +181,7 @@ bool read_string(const Json& object, const char* name, std::string* out,
 }  // namespace internal
 
 std::string to_json(const Calibration& calibration, const FitSummary* summary,
-                    const ReadReport* read_report) {
+                    const ReadReport* read_report, const Samples* samples) {
   using internal::number;
   using Json = internal::OrderedJson;
   Json j;
@@ -204,8 +205,20 @@ std::string to_json(const Calibration& calibration, const FitSummary* summary,
     f["rms_after_percent"] = number(summary->rms_after_percent);
     f["noise_sigma"] = number(summary->noise_sigma);
     f["loss_scale"] = number(summary->loss_scale);
+    // Input lines of the flagged samples: indices are columns of samples->raw.
+    auto lines = [samples](const std::vector<std::int64_t>& indices) {
+      Json out = Json::array();
+      for (const std::int64_t i : indices) {
+        if (i >= 0 && static_cast<std::size_t>(i) < samples->line_numbers.size()) {
+          out.push_back(samples->line_numbers[static_cast<std::size_t>(i)]);
+        }
+      }
+      return out;
+    };
     f["outliers"] = summary->outlier_indices.size();
+    if (samples != nullptr) f["outlier_lines"] = lines(summary->outlier_indices);
     f["saturated"] = summary->saturated_indices.size();
+    if (samples != nullptr) f["saturated_lines"] = lines(summary->saturated_indices);
     f["saturation"] = summary->saturation;
     f["iterations"] = summary->iterations;
     f["termination"] = summary->termination;
@@ -347,6 +360,17 @@ bool load_calibration(const std::string& path, Calibration* calibration,
   file.read(text.data(), static_cast<std::streamsize>(text.size()));
   if (file.bad()) return internal::fail(error, "cannot read '" + path + "'");
   text.resize(static_cast<std::size_t>(file.gcount()));
+  if (text.size() > internal::kMaxCalibrationBytes) {
+    // Only limit + 1 bytes were read: the file system knows the real size (a pipe
+    // does not).
+    const std::uintmax_t size = std::filesystem::file_size(path, ec);
+    const std::string how_large =
+        ec ? "more than " + std::to_string(internal::kMaxCalibrationBytes)
+           : std::to_string(size);
+    return internal::fail(
+        error, path + ": too large for a calibration (" + how_large + " bytes, at most " +
+                   std::to_string(internal::kMaxCalibrationBytes) + ")");
+  }
   std::string why;
   if (!calibration_from_json(text, calibration, &why)) {
     return internal::fail(error, path + ": " + why);

@@ -87,6 +87,26 @@ TEST(JsonTest, SummaryAndReportFieldsAreWritten) {
   ExpectSame(Example(), back);
 }
 
+// Outliers and saturated readings are columns of the samples; the JSON gives their input
+// lines, which a user can look up, and the loader ignores them.
+TEST(JsonTest, OutlierAndSaturatedLinesAreWritten) {
+  FitSummary summary;
+  summary.outlier_indices = {0, 2};
+  summary.saturated_indices = {1};
+  Samples samples;
+  samples.raw = Eigen::Matrix3Xd::Zero(3, 3);
+  samples.line_numbers = {5, 9, 12};
+  const std::string text = to_json(Example(), &summary, nullptr, &samples);
+  EXPECT_THAT(text, HasSubstr("\"outliers\": 2,\n    \"outlier_lines\": [5, 12]"));
+  EXPECT_THAT(text, HasSubstr("\"saturated\": 1,\n    \"saturated_lines\": [9]"));
+  Calibration back;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(text, &back, &error)) << error;
+  ExpectSame(Example(), back);
+  // Without the samples there are no lines to give.
+  EXPECT_THAT(to_json(Example(), &summary), ::testing::Not(HasSubstr("outlier_lines")));
+}
+
 TEST(JsonTest, InvalidUtf8IsReplacedNotThrown) {
   ReadReport report;
   report.layout = "columns \xff\xfe";
@@ -201,6 +221,15 @@ TEST(JsonTest, LoadCalibrationFromFile) {
   EXPECT_FALSE(
       load_calibration(std::filesystem::temp_directory_path().string(), &c, &error));
   EXPECT_THAT(error, HasSubstr("directory"));
+
+  // A 2 MiB file is refused with its real size, not the 1 MiB + 1 bytes read of it.
+  {
+    std::ofstream out(path);
+    out << std::string(2u << 20, ' ');
+  }
+  EXPECT_FALSE(load_calibration(path, &c, &error));
+  EXPECT_THAT(error, HasSubstr("too large for a calibration (2097152 bytes, at most"));
+  std::remove(path.c_str());
 }
 
 }  // namespace

@@ -14,15 +14,20 @@ namespace magcal {
 inline constexpr const char* kCalibrationFormat = "magcal-calibration/1";
 
 // Calibration alone, plus the summary and read-report fields when given (nullable).
+// With the samples the summary was fitted to, "fit" also lists the input lines of the
+// outliers and saturated readings ("outlier_lines", "saturated_lines", mapped through
+// samples->line_numbers); the loader ignores them.
 std::string to_json(const Calibration& calibration, const FitSummary* summary = nullptr,
-                    const ReadReport* read_report = nullptr);
+                    const ReadReport* read_report = nullptr,
+                    const Samples* samples = nullptr);
 
 // Parses and validates a calibration: format version, finite numbers, symmetric
 // positive-definite soft_iron, positive field_strength. On failure returns false with
 // a reason naming the field in *error.
 bool calibration_from_json(const std::string& text, Calibration* calibration,
                            std::string* error);
-bool load_calibration(const std::string& path, Calibration* calibration, std::string* error);
+bool load_calibration(const std::string& path, Calibration* calibration,
+                      std::string* error);
 
 }  // namespace magcal
 

@@ -67,16 +67,33 @@ bool to_c_header(const Calibration& calibration, const ExportInfo& info,
     if (error != nullptr) *error = "cannot write a C header: " + why;
     return false;
   }
-  const auto fits_float = [](double value) { return std::fabs(value) <= FLT_MAX; };
-  bool all_fit = fits_float(calibration.field_strength);
+  // The first value (in header order) that has no float: named, so the user sees which
+  // and how far (e.g. --field in smaller units brings W back into range).
+  std::string beyond;
+  const auto check = [&beyond](const std::string& name, double value) {
+    if (beyond.empty() && !(std::fabs(value) <= FLT_MAX)) {
+      char text[96];
+      std::snprintf(text, sizeof(text), " = %.3g", value);
+      beyond = name + text;
+    }
+  };
   for (int i = 0; i < 3; ++i) {
-    all_fit = all_fit && fits_float(calibration.offset(i));
-    for (int j = 0; j < 3; ++j)
-      all_fit = all_fit && fits_float(calibration.soft_iron(i, j));
+    check("MAGCAL_CAL_OFFSET[" + std::to_string(i) + "]", calibration.offset(i));
   }
-  if (!all_fit) {
-    if (error != nullptr)
-      *error = "cannot write a C header: a value exceeds the float range";
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      check("MAGCAL_CAL_SOFT_IRON[" + std::to_string(i) + "][" + std::to_string(j) + "]",
+            calibration.soft_iron(i, j));
+    }
+  }
+  check("MAGCAL_CAL_FIELD_STRENGTH", calibration.field_strength);
+  if (!beyond.empty()) {
+    if (error != nullptr) {
+      char limit[32];
+      std::snprintf(limit, sizeof(limit), "%.3g", static_cast<double>(FLT_MAX));
+      *error = "cannot write a C header: " + beyond + " exceeds the float range (+-" +
+               limit + ")";
+    }
     return false;
   }
 

@@ -165,8 +165,12 @@ TEST(CHeader, RefusesInvalidCalibrations) {
   zero_field.field_strength = 0.0;
   cases.push_back({"zero field", zero_field, "field_strength"});
   Calibration too_big = TrickyCalibration();
-  too_big.offset.x() = 1e39;  // finite as a double, not as a float
+  too_big.soft_iron *= 1e39;  // valid as a double (Calibration::Validate), not a float
   cases.push_back({"beyond float", too_big, "float range"});
+  cases.push_back({"beyond float, named", too_big, "MAGCAL_CAL_SOFT_IRON[0][0] = "});
+  Calibration huge_offset = TrickyCalibration();
+  huge_offset.offset.x() = 1e39;  // beyond any reading: refused by Validate
+  cases.push_back({"huge offset", huge_offset, "offset has a value beyond"});
 
   for (const Case& c : cases) {
     std::string header = "untouched", error;

@@ -12,11 +12,13 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <iterator>
 #include <map>
 #include <random>
 #include <regex>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "magcal/json.h"
@@ -260,6 +262,90 @@ TEST_F(MagcalFitTest, BadUsageExitsThree) {
   }
 }
 
+// Option errors name the flag the user typed, not the C++ field behind it.
+TEST_F(MagcalFitTest, OptionErrorsNameTheFlag) {
+  Spit(Path("good.csv"), GoodLog(50));
+  for (const auto& [flag, value, field] :
+       {std::tuple{"--max-heading-error", "-1", "max_heading_error_deg"},
+        std::tuple{"--field", "1e30", "field_strength"},
+        std::tuple{"--max-samples", "3", "max_samples"}}) {
+    const RunResult r = Run({Path("good.csv").string(), flag, value});
+    EXPECT_EQ(r.exit_code, 3) << flag << "\n" << r.err;
+    EXPECT_THAT(r.err, HasSubstr(std::string("magcal_fit: ") + flag)) << r.err;
+    EXPECT_THAT(r.err, ::testing::Not(HasSubstr(field))) << r.err;
+  }
+}
+
+// -o, --plot and the input must be three files: with --force, one would silently replace
+// another (the JSON by the SVG, or the recording by the calibration).
+TEST_F(MagcalFitTest, RefusesOutputsThatNameTheSameFile) {
+  const std::string log = GoodLog();
+  Spit(Path("good.csv"), log);
+  const std::string good = Path("good.csv").string();
+  const std::string out = Path("out").string();
+  const std::string same_out = (Path(".") / "out").string();  // another spelling
+  for (const std::vector<std::string>& args : std::vector<std::vector<std::string>>{
+           {good, "-o", out, "--plot", out, "--force"},
+           {good, "-o", out, "--plot", same_out, "--force"},
+           {good, "-o", good, "--force"},
+           {good, "--plot", good, "--force"}}) {
+    const RunResult r = Run(args);
+    EXPECT_EQ(r.exit_code, 3) << args[2] << " " << args[3] << "\n" << r.err;
+    EXPECT_THAT(r.err, HasSubstr("the same file")) << r.err;
+    EXPECT_FALSE(fs::exists(out));
+    EXPECT_EQ(Slurp(good), log);
+  }
+}
+
+// A failure at any output writes none of them: no ok.json next to a missing SVG.
+TEST_F(MagcalFitTest, AFailedOutputWritesNothing) {
+  Spit(Path("good.csv"), GoodLog());
+  const RunResult r = Run({Path("good.csv").string(), "-o", Path("ok.json").string(),
+                           "--plot", Path("missing/x.svg").string()});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("missing/x.svg")) << r.err;
+  EXPECT_FALSE(fs::exists(Path("ok.json")));
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir_), fs::directory_iterator()), 3)
+      << "only good.csv, stdout and stderr: no temporary file left";
+}
+
+// GoodLog with data lines replaced: by a reading 30 % off the field (k-th data line is
+// file line k + 2).
+std::string WithOutliers(const std::vector<int>& data_lines) {
+  std::string text = GoodLog();
+  for (int k : data_lines) {
+    std::size_t at = 0;
+    for (int i = 0; i < k + 1; ++i) at = text.find('\n', at) + 1;
+    const std::size_t end = text.find('\n', at);
+    text.replace(at, end - at, "85.0,-10.0,5.0");  // |m - b| = 65, field about 50
+  }
+  return text;
+}
+
+// Issue 3: the user gets the outliers' count and where they are (input lines), in the
+// JSON and in --verbose.
+TEST_F(MagcalFitTest, OutlierLinesReachJsonAndVerbose) {
+  Spit(Path("outliers.csv"), WithOutliers({100, 200, 300}));
+  const RunResult json = Run({Path("outliers.csv").string(), "--format", "json"});
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_THAT(json.out,
+              HasSubstr("\"outliers\": 3,\n    \"outlier_lines\": [102, 202, 302]"));
+  EXPECT_THAT(json.out, HasSubstr("\"saturated\": 0,\n    \"saturated_lines\": []"));
+  const RunResult text = Run({Path("outliers.csv").string(), "--verbose"});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_THAT(text.out, HasSubstr("outlier lines:  102, 202, 302\n"));
+
+  // 30 outliers: the text lists the first 20 and says how many more.
+  std::vector<int> many;
+  for (int k = 0; k < 30; ++k) many.push_back(10 + 19 * k);
+  Spit(Path("many.csv"), WithOutliers(many));
+  const RunResult capped = Run({Path("many.csv").string(), "--verbose"});
+  ASSERT_EQ(capped.exit_code, 0) << capped.err;
+  EXPECT_THAT(capped.out, HasSubstr("outlier lines:  12, 31, "));
+  EXPECT_THAT(capped.out, HasSubstr(", 373 and 10 more\n"));
+}
+
 // ---------------------------------------------------------------- README "Bad inputs"
 
 struct BadInput {
@@ -272,6 +358,18 @@ std::string Lines(int n, const std::string& line) {
   std::string text;
   for (int i = 0; i < n; ++i) text += line;
   return text;
+}
+
+// Each number of a log with `exponent` appended ("e-25": 1e-24-sized readings).
+std::string Scaled(const std::string& log, const std::string& exponent) {
+  std::string t;
+  bool header = true;
+  for (char ch : log) {
+    if (!header && (ch == ',' || ch == '\n')) t += exponent;
+    if (ch == '\n') header = false;
+    t += ch;
+  }
+  return t;
 }
 
 std::vector<BadInput> BadInputs() {
@@ -326,19 +424,7 @@ std::vector<BadInput> BadInputs() {
        {}},
       {"identical samples", write("mx,my,mz\n" + Lines(50, "10,20,30\n")), {}},
       {"one 1e8 value (no field reading)", write(one_bad("1e8,2.0,3.0")), {}},
-      {"every value times 1e-25 (no unit)",
-       write([good] {
-         // Each number of the good log with e-25 appended: 1e-24-sized readings.
-         std::string t;
-         bool header = true;
-         for (char ch : good) {
-           if (!header && (ch == ',' || ch == '\n')) t += "e-25";
-           if (ch == '\n') header = false;
-           t += ch;
-         }
-         return t;
-       }()),
-       {}},
+      {"every value times 1e-25 (no unit)", write(Scaled(good, "e-25")), {}},
       {"most samples (0, 0, 0)", write(GoodLog(200) + Lines(300, "0,0,0\n")), {}},
       {"coplanar samples (z constant)",
        write(good.substr(0, 15) +
@@ -352,9 +438,20 @@ std::vector<BadInput> BadInputs() {
              }()),
        {}},
       {"output file exists", write(good), {"-o", "EXISTING"}},
+      {"-o is the input, --force", write(good), {"-o", "INPUT", "--force"}},
+      {"-o and --plot the same file, --force",
+       write(good),
+       {"-o", "EXISTING", "--plot", "EXISTING", "--force"}},
+      {"--format c-header, W beyond float",
+       // 1e-20-sized readings calibrated to 1e20: W is about 2e39, above FLT_MAX.
+       write(Scaled(good, "e-21")),
+       {"--field", "1e20", "--format", "c-header"}},
       {"--apply, asymmetric soft_iron", write(good), {"--apply", "ASYMMETRIC"}},
       {"--apply, newer format version", write(good), {"--apply", "NEWER"}},
       {"--apply, not JSON", write(good), {"--apply", "NOTJSON"}},
+      {"--apply, uT calibration on gauss input",
+       write("mag_x_gauss,mag_y_gauss,mag_z_gauss\n0.1,0.2,0.3\n"),
+       {"--apply", "MICROTESLA"}},
   };
   return cases;
 }
@@ -389,11 +486,16 @@ TEST_F(MagcalFitTest, ReadmeBadInputsTableIsTrue) {
          std::regex_replace(good_cal, std::regex(R"(\[\[1, 0, 0\])"), "[[1, 0.5, 0]")},
         {"NEWER",
          std::regex_replace(good_cal, std::regex("calibration/1"), "calibration/2")},
-        {"NOTJSON", "offset = 1, 2, 3\n"}};
+        {"NOTJSON", "offset = 1, 2, 3\n"},
+        {"MICROTESLA",
+         std::regex_replace(good_cal, std::regex("\"field_strength\": 50"),
+                            "\"field_strength\": 50, \"raw_units\": \"uT\"")}};
     std::vector<std::string> args = {input.string()};
     for (std::string a : c.extra_args) {
       if (a == "EXISTING") {
         a = existing.string();
+      } else if (a == "INPUT") {
+        a = input.string();
       } else if (calibrations.count(a) != 0) {
         Spit(Path("cal.json"), calibrations.at(a));
         a = Path("cal.json").string();

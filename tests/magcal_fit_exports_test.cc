@@ -113,6 +113,58 @@ int main(void) {
       << header.out;
 }
 
+// A calibration that does not fit in floats: the reason on stderr, nothing on stdout
+// (an "#error" line there would only fail at the firmware build, after `> cal.h`
+// succeeded), exit 1.
+TEST_F(MagcalFitExports, CHeaderBeyondFloatFailsOnStderr) {
+  // The sample's readings times 1e-21, calibrated to a field of 1e20: W is about 2e39,
+  // above FLT_MAX (3.4e38); the doubles are valid (Calibration::Validate).
+  std::ifstream in(kSample);
+  std::ofstream out(Path("tiny.csv"));
+  std::string line;
+  std::getline(in, line);
+  out << line << "\n";
+  while (std::getline(in, line)) {
+    std::string scaled;
+    for (char c : line) scaled += c == ',' ? std::string("e-21,") : std::string(1, c);
+    out << scaled << "e-21\n";
+  }
+  out.close();
+  const RunResult r =
+      Fit({Path("tiny.csv").string(), "--field", "1e20", "--format", "c-header"});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(r.err.rfind("magcal_fit: ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("float"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("MAGCAL_CAL_SOFT_IRON"), std::string::npos) << r.err;
+}
+
+// --apply compares the calibration's raw units with the input's: both known and
+// different is refused, naming both, before any output.
+TEST_F(MagcalFitExports, ApplyRefusesOtherUnits) {
+  std::ifstream in(kSample);
+  std::ofstream ut(Path("ut.csv")), gauss(Path("gauss.csv"));
+  std::string line;
+  std::getline(in, line);
+  ut << "mag_x_uT,mag_y_uT,mag_z_uT\n";
+  gauss << "mag_x_gauss,mag_y_gauss,mag_z_gauss\n";
+  while (std::getline(in, line)) {
+    ut << line << "\n";
+    gauss << line << "\n";
+  }
+  ut.close();
+  gauss.close();
+  ASSERT_EQ(Fit({Path("ut.csv").string(), "-o", Path("cal.json").string()}).exit_code, 0);
+  const RunResult r =
+      Fit({"--apply", Path("cal.json").string(), Path("gauss.csv").string()});
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("'uT'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("'gauss'"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out, "");
+  EXPECT_EQ(
+      Fit({"--apply", Path("cal.json").string(), Path("ut.csv").string()}).exit_code, 0);
+}
+
 TEST_F(MagcalFitExports, ApplyStreamsTheCalibratedSamples) {
   ASSERT_EQ(Fit({kSample, "-o", Path("cal.json").string()}).exit_code, 0);
   const RunResult applied = Fit({"--apply", Path("cal.json").string(), kSample});

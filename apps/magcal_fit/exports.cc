@@ -11,14 +11,10 @@
 
 namespace magcal_fit {
 
-std::string write_c_header(const FitResult& result) {
+bool write_c_header(const FitResult& result, std::string* header, std::string* error) {
   const magcal::ExportInfo info =
       magcal::export_info(*result.summary, magcal::utc_now_iso8601());
-  std::string header, error;
-  if (!magcal::to_c_header(result.summary->calibration, info, &header, &error)) {
-    return "#error \"magcal_fit: " + error + "\"\n";
-  }
-  return header;
+  return magcal::to_c_header(result.summary->calibration, info, header, error);
 }
 
 bool make_plot(const FitResult& result, std::string* svg, std::string* error) {

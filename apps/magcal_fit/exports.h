@@ -11,18 +11,20 @@
 
 namespace magcal_fit {
 
-// --format c-header: the C header of magcal/export.h, dated now (UTC). A calibration that
-// does not fit in floats gives a header with an #error line saying so, so that firmware
-// built from it fails loudly instead of running with a wrong calibration.
-std::string write_c_header(const FitResult& result);
+// --format c-header: the C header of magcal/export.h, dated now (UTC), in *header. A
+// calibration that does not fit in floats gives false with the reason (which value, how
+// large) in *error: magcal_fit then prints it on stderr and writes nothing, so that
+// `> cal.h` fails at once rather than at the firmware build.
+bool write_c_header(const FitResult& result, std::string* header, std::string* error);
 
 // --plot: the SVG report of the fitted samples (plot.h). False, with the reason, when it
 // cannot be drawn.
 bool make_plot(const FitResult& result, std::string* svg, std::string* error);
 
 // --apply CAL.json INPUT: writes the calibrated samples of INPUT as CSV on stdout, line
-// by line. Returns magcal_fit's exit code: 0 done, 1 unreadable calibration or input
-// (stderr says which line or field and why).
+// by line. Returns magcal_fit's exit code: 0 done, 1 unreadable calibration or input, or
+// input in other units than the calibration's (stderr says which line, field or units
+// and why).
 int run_apply(const std::string& calibration_path, const std::string& input,
               const magcal::ReadOptions& read_options);
 

@@ -22,6 +22,8 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "exports.h"
 #include "magcal/fit.h"
@@ -82,6 +84,24 @@ bool parse_field(const std::string& text, double* value, std::string* units) {
   return rest.find_first_of(" ,") == std::string::npos;
 }
 
+// An options struct's Validate() message starts with the field's name
+// ("max_heading_error_deg must be ..."): the user typed a flag, so name that instead.
+std::string name_the_flag(const std::string& why) {
+  static const std::pair<const char*, const char*> kFlags[] = {
+      {"max_heading_error_deg", "--max-heading-error"},
+      {"field_strength", "--field"},
+      {"max_samples", "--max-samples"},
+      {"columns", "--columns"},
+      {"model", "--model"},
+      {"loss", "--loss"},
+  };
+  for (const auto& [field, flag] : kFlags) {
+    const std::string name = field;
+    if (why.compare(0, name.size(), name) == 0) return flag + why.substr(name.size());
+  }
+  return why;
+}
+
 // Turns flags into options; on bad usage returns false with the reason.
 bool make_config(const Flags& flags, Config* config, std::string* error) {
   config->format = magcal_fit::find_output_format(flags.format);
@@ -101,8 +121,7 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
   config->read.max_samples = flags.max_samples;
   std::string why;
   if (!config->read.Validate(&why)) {
-    *error = (why.rfind("columns", 0) == 0 ? "--" : "") + why;
-    if (why.rfind("max_samples", 0) == 0) *error = "--max-samples: " + why;
+    *error = name_the_flag(why);
     return false;
   }
   if (!magcal::parse_model(flags.model, &config->fit.model)) {
@@ -127,33 +146,96 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
   config->fit.max_heading_error_deg = flags.max_heading_error_deg;
   config->fit.verbose = flags.verbose;
   if (!config->fit.Validate(&why)) {
-    *error = why;
+    *error = name_the_flag(why);
     return false;
   }
   return true;
 }
 
-// Writes text to path: exclusively (never over an existing file) unless force, in which
-// case through a temporary file renamed over the old one.
-bool write_file(const std::string& path, const std::string& text, bool force,
-                std::string* error) {
-  const std::string target = force ? path + ".tmp." + std::to_string(::getpid()) : path;
-  std::FILE* file = std::fopen(target.c_str(), "wx");
-  if (file == nullptr) {
-    *error = "cannot create '" + target + "': " + std::strerror(errno);
-    return false;
+// True when a and b name the same file: the same path once made absolute and
+// normalised, or (for existing files) the same inode, so that "./x" and a hard link
+// count too.
+bool same_file(const std::string& a, const std::string& b) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::equivalent(a, b, ec) && !ec) return true;
+  const fs::path absolute_a = fs::absolute(a, ec);
+  if (ec) return a == b;
+  const fs::path absolute_b = fs::absolute(b, ec);
+  if (ec) return a == b;
+  const fs::path canonical_a = fs::weakly_canonical(absolute_a, ec);
+  if (ec) return a == b;
+  const fs::path canonical_b = fs::weakly_canonical(absolute_b, ec);
+  if (ec) return a == b;
+  return canonical_a == canonical_b;
+}
+
+// One file to write: its path, its text, and the open stream while staged.
+struct PendingFile {
+  std::string flag;  // "-o" or "--plot", for messages
+  std::string path;
+  std::string text;
+  std::string staged;  // the file written: path itself, or a temporary with force
+  bool created = false;
+};
+
+// Writes every file or none: each is created and written first (exclusively, never over
+// an existing file, unless force, in which case as a temporary beside it); only when all
+// are written are the temporaries renamed over their targets. On a failure everything
+// created is removed, so a missing --plot directory leaves no -o file behind.
+bool write_files(std::vector<PendingFile>* files, bool force, std::string* error) {
+  auto undo = [files] {
+    for (PendingFile& f : *files) {
+      if (f.created) std::remove(f.staged.c_str());
+      f.created = false;
+    }
+  };
+  for (PendingFile& f : *files) {
+    f.staged = force ? f.path + ".tmp." + std::to_string(::getpid()) : f.path;
+    std::FILE* file = std::fopen(f.staged.c_str(), "wx");
+    if (file == nullptr) {
+      *error = f.flag + ": cannot create '" + f.staged + "': " + std::strerror(errno);
+      undo();
+      return false;
+    }
+    f.created = true;
+    const bool written =
+        std::fwrite(f.text.data(), 1, f.text.size(), file) == f.text.size();
+    const bool closed = std::fclose(file) == 0;
+    if (!written || !closed) {
+      *error = f.flag + ": cannot write '" + f.staged + "': " + std::strerror(errno);
+      undo();
+      return false;
+    }
   }
-  const bool written = std::fwrite(text.data(), 1, text.size(), file) == text.size();
-  const bool closed = std::fclose(file) == 0;
-  if (!written || !closed) {
-    *error = "cannot write '" + target + "': " + std::strerror(errno);
-    std::remove(target.c_str());
-    return false;
+  if (!force) return true;
+  for (PendingFile& f : *files) {
+    if (std::rename(f.staged.c_str(), f.path.c_str()) != 0) {
+      *error = f.flag + ": cannot replace '" + f.path + "': " + std::strerror(errno);
+      undo();  // the temporaries not yet renamed
+      return false;
+    }
+    f.created = false;
   }
-  if (force && std::rename(target.c_str(), path.c_str()) != 0) {
-    *error = "cannot replace '" + path + "': " + std::strerror(errno);
-    std::remove(target.c_str());
-    return false;
+  return true;
+}
+
+// Refuses two of -o, --plot and the input naming one file: with --force one would
+// silently replace the other (the JSON by the SVG, or the recording by the calibration).
+bool distinct_paths(const Flags& flags, std::string* error) {
+  std::vector<std::pair<std::string, std::string>> named;  // flag, path
+  if (flags.input != "-") named.push_back({"the input", flags.input});
+  if (!flags.output.empty()) named.push_back({"-o", flags.output});
+  if (!flags.plot.empty()) named.push_back({"--plot", flags.plot});
+  for (std::size_t i = 0; i < named.size(); ++i) {
+    for (std::size_t j = i + 1; j < named.size(); ++j) {
+      if (same_file(named[i].second, named[j].second)) {
+        *error = named[j].first + " " + named[j].second + " and " + named[i].first + " " +
+                 named[i].second + " are the same file; choose another " +
+                 named[j].first + " path";
+        return false;
+      }
+    }
   }
   return true;
 }
@@ -167,6 +249,7 @@ int run(const Flags& flags) {
       return usage_error("--apply writes CSV on stdout: drop -o");
     return magcal_fit::run_apply(flags.apply, flags.input, config.read);
   }
+  if (!distinct_paths(flags, &error)) return usage_error(error);
   if (!flags.output.empty() && !flags.force) {
     std::error_code ec;
     if (std::filesystem::exists(flags.output, ec)) {
@@ -224,18 +307,28 @@ int run(const Flags& flags) {
 
   const magcal_fit::FitResult result{flags.input, &samples, &read, &summary,
                                      flags.verbose};
-  if (!flags.output.empty() &&
-      !write_file(flags.output, magcal_fit::write_json(result), flags.force, &error)) {
+  // Every output is made in memory first, so that a failure writes nothing.
+  std::string text;
+  if (!config.format->write(result, &text, &error)) {
+    std::fprintf(stderr, "magcal_fit: %s: %s\n", name.c_str(), error.c_str());
+    return kExitBadInput;
+  }
+  std::vector<PendingFile> files;
+  if (!flags.output.empty()) {
+    files.push_back({"-o", flags.output, magcal_fit::write_json(result)});
+  }
+  if (!flags.plot.empty()) {
+    std::string svg;
+    if (!magcal_fit::make_plot(result, &svg, &error)) {
+      std::fprintf(stderr, "magcal_fit: --plot: %s\n", error.c_str());
+      return kExitBadInput;
+    }
+    files.push_back({"--plot", flags.plot, std::move(svg)});
+  }
+  if (!write_files(&files, flags.force, &error)) {
     std::fprintf(stderr, "magcal_fit: %s\n", error.c_str());
     return kExitBadInput;
   }
-  std::string svg;
-  if (!flags.plot.empty() && (!magcal_fit::make_plot(result, &svg, &error) ||
-                              !write_file(flags.plot, svg, flags.force, &error))) {
-    std::fprintf(stderr, "magcal_fit: --plot: %s\n", error.c_str());
-    return kExitBadInput;
-  }
-  const std::string text = config.format->write(result);
   std::fwrite(text.data(), 1, text.size(), stdout);
   return std::fflush(stdout) == 0 ? kExitFitted : kExitBadInput;
 }

@@ -1,7 +1,9 @@
 #include "output.h"
 
+#include <cstdint>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "exports.h"
 #include "magcal/json.h"
@@ -19,6 +21,33 @@ std::string format(const char* fmt, double a) {
 // " uT", or " (raw units)" when the input did not say.
 std::string units_suffix(const std::string& units, const char* unknown) {
   return units.empty() ? std::string(" ") + unknown : " " + units;
+}
+
+// "102, 202, 302", at most kMaxListedLines of them, then " and N more".
+std::string line_list(const std::vector<std::int64_t>& indices,
+                      const std::vector<std::int64_t>& line_numbers) {
+  std::string out;
+  std::size_t listed = 0;
+  for (const std::int64_t i : indices) {
+    if (listed == kMaxListedLines) break;
+    if (i < 0 || static_cast<std::size_t>(i) >= line_numbers.size()) continue;
+    out += (listed++ == 0 ? "" : ", ") +
+           std::to_string(line_numbers[static_cast<std::size_t>(i)]);
+  }
+  if (indices.size() > listed) {
+    out += " and " + std::to_string(indices.size() - listed) + " more";
+  }
+  return out;
+}
+
+bool text_format(const FitResult& result, std::string* text, std::string*) {
+  *text = write_text(result);
+  return true;
+}
+
+bool json_format(const FitResult& result, std::string* text, std::string*) {
+  *text = write_json(result);
+  return true;
 }
 
 }  // namespace
@@ -68,6 +97,13 @@ std::string write_text(const FitResult& result) {
   }
   if (!summary.message.empty()) out += "note:           " + summary.message + "\n";
   if (result.verbose) {
+    const std::vector<std::int64_t>& lines = result.samples->line_numbers;
+    if (!summary.outlier_indices.empty()) {
+      out += "outlier lines:  " + line_list(summary.outlier_indices, lines) + "\n";
+    }
+    if (!summary.saturated_indices.empty()) {
+      out += "saturated lines: " + line_list(summary.saturated_indices, lines) + "\n";
+    }
     out += "\n" + summary.BriefReport();
     if (!summary.solver_report.empty()) out += summary.solver_report + "\n";
     for (const magcal::LineError& e : read.errors) {
@@ -78,13 +114,14 @@ std::string write_text(const FitResult& result) {
 }
 
 std::string write_json(const FitResult& result) {
-  return magcal::to_json(result.summary->calibration, result.summary, result.read_report);
+  return magcal::to_json(result.summary->calibration, result.summary, result.read_report,
+                         result.samples);
 }
 
 const std::vector<OutputFormat>& output_formats() {
   static const std::vector<OutputFormat> kFormats = {
-      {"text", "short human report (default)", write_text},
-      {"json", "the calibration JSON, as -o writes it", write_json},
+      {"text", "short human report (default)", text_format},
+      {"json", "the calibration JSON, as -o writes it", json_format},
       {"c-header", "a C header of floats for firmware (exports.h)", write_c_header},
   };
   return kFormats;

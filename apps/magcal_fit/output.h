@@ -3,6 +3,7 @@
 #ifndef MAGCAL_APPS_MAGCAL_FIT_OUTPUT_H_
 #define MAGCAL_APPS_MAGCAL_FIT_OUTPUT_H_
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -24,12 +25,18 @@ struct FitResult {
 struct OutputFormat {
   const char* name;  // the --format value
   const char* help;  // one line for --help
-  std::string (*write)(const FitResult& result);
+  // The text for stdout; false, with the reason in *error, when there is none (a C
+  // header of values beyond float).
+  bool (*write)(const FitResult& result, std::string* text, std::string* error);
 };
 
-// The short human report: samples, offset, soft-iron matrix, field, RMS before/after.
+// The short human report: samples, offset, soft-iron matrix, field, RMS before/after;
+// with verbose also the full reports and the input lines of outliers and saturated
+// readings (the first kMaxListedLines of each, then how many more).
+inline constexpr std::size_t kMaxListedLines = 20;
 std::string write_text(const FitResult& result);
-// The calibration JSON (README "JSON format") with the fit and input sections.
+// The calibration JSON (README "JSON format") with the fit and input sections, including
+// the input lines of outliers and saturated readings.
 std::string write_json(const FitResult& result);
 
 // All formats, in --help order. The first is the default.

@@ -346,6 +346,34 @@ TEST_F(MagcalFitTest, OutlierLinesReachJsonAndVerbose) {
   EXPECT_THAT(capped.out, HasSubstr(", 373 and 10 more\n"));
 }
 
+// Readings clipped at the sensor's range: JSON and --verbose give exactly the input lines
+// of the clipped samples.
+TEST_F(MagcalFitTest, SaturatedLinesReachJsonAndVerbose) {
+  // GoodLog with x clipped at 60 (its x spans about 20 +- 55).
+  std::istringstream good(GoodLog());
+  std::string line, log, expected;
+  std::getline(good, line);
+  log = line + "\n";
+  int clipped = 0;
+  for (int number = 2; std::getline(good, line); ++number) {
+    if (std::stod(line.substr(0, line.find(','))) > 60.0) {
+      line = "60.0000" + line.substr(line.find(','));
+      expected += (clipped++ == 0 ? "" : ", ") + std::to_string(number);
+    }
+    log += line + "\n";
+  }
+  ASSERT_GT(clipped, 20);
+  Spit(Path("clipped.csv"), log);
+  const RunResult json = Run({Path("clipped.csv").string(), "--format", "json"});
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  EXPECT_THAT(json.out, HasSubstr("\"saturated\": " + std::to_string(clipped) +
+                                  ",\n    \"saturated_lines\": [" + expected + "]"));
+  const RunResult text = Run({Path("clipped.csv").string(), "--verbose"});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_THAT(text.out, HasSubstr("saturated lines: " + expected.substr(0, 10)));
+  EXPECT_THAT(text.out, HasSubstr(" and " + std::to_string(clipped - 20) + " more\n"));
+}
+
 // ---------------------------------------------------------------- README "Bad inputs"
 
 struct BadInput {

@@ -223,6 +223,7 @@ std::string to_json(const Calibration& calibration, const FitSummary* summary,
     f["iterations"] = summary->iterations;
     f["termination"] = summary->termination;
     f["predicted_heading_error_deg"] = number(summary->predicted_heading_error_deg);
+    f["model_error_deg"] = number(summary->model_error_deg);
     Json coverage;
     coverage["fraction"] = number(summary->coverage.fraction);
     coverage["cells"] = summary->coverage.cells;

@@ -86,7 +86,11 @@ std::string write_text(const FitResult& result) {
          format("%.3g", summary.rms_after_percent) + " %)\n";
   if (summary.predicted_heading_error_deg > 0.0) {
     out += "heading error:  " + format("%.3g", summary.predicted_heading_error_deg) +
-           " deg RMS (predicted)\n";
+           " deg RMS (predicted";
+    if (summary.model_error_deg > 0.0) {
+      out += "; model error " + format("%.3g", summary.model_error_deg) + " deg of it";
+    }
+    out += ")\n";
   }
   if (summary.coverage.cells > 0) {
     out += "coverage:       " + format("%.0f", 100.0 * summary.coverage.fraction) +

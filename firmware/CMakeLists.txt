@@ -19,7 +19,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 set(MAGCAL_FIRMWARE_CALIBRATION "" CACHE FILEPATH
-    "Header from `magcal_fit --format c-header` to compile in; empty: the example header, with calibrated output off at boot")
+    "Header from `magcal_fit --format c-header` to compile in; empty: no calibration (the `c` command answers '# no calibration compiled in')")
 set(MAGCAL_FIRMWARE_BAUD 115200 CACHE STRING "UART0 baud rate")
 option(MAGCAL_FIRMWARE_FRAMED "Start with framed $MAG lines (else plain x,y,z)" ON)
 option(MAGCAL_FIRMWARE_WERROR "Treat warnings as errors" OFF)

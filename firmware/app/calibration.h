@@ -20,8 +20,14 @@ typedef struct {
 } FirmwareCalibration;
 
 /* The calibration compiled in from the header given by MAGCAL_FIRMWARE_CALIBRATION at
- * configure time, else firmware/app/calibration_example.h (calibration_data.c). */
+ * configure time, else firmware/app/calibration_example.h (calibration_data.c), whose
+ * illustrative numbers only keep the code compiled and tested. */
 extern const FirmwareCalibration kCompiledCalibration;
+
+/* The calibration the device applies: &kCompiledCalibration when a header was given with
+ * MAGCAL_FIRMWARE_CALIBRATION, else NULL, so that the example's numbers never reach a
+ * real sensor and the `c` command answers "# no calibration compiled in". */
+const FirmwareCalibration* calibration_compiled(void);
 
 /* calibrated = W (raw - b). raw and calibrated may not alias. */
 void calibration_apply(const FirmwareCalibration* calibration, const float raw[3],

@@ -1,6 +1,10 @@
 /* Compiles in the calibration header: MAGCAL_FIRMWARE_CALIBRATION_HEADER names a file
  * written by `magcal_fit --format c-header` (set by the CMake option
- * MAGCAL_FIRMWARE_CALIBRATION), else the committed example is used. */
+ * MAGCAL_FIRMWARE_CALIBRATION), else the committed example, which keeps
+ * kCompiledCalibration compiled and tested but is never applied: calibration_compiled()
+ * is then NULL. */
+#include <stddef.h>
+
 #include "calibration.h"
 
 #ifdef MAGCAL_FIRMWARE_CALIBRATION_HEADER
@@ -20,3 +24,11 @@ const FirmwareCalibration kCompiledCalibration = {
     MAGCAL_CAL_SOFT_IRON,
     MAGCAL_CAL_FIELD_STRENGTH,
 };
+
+const FirmwareCalibration* calibration_compiled(void) {
+#ifdef MAGCAL_FIRMWARE_CALIBRATION_HEADER
+  return &kCompiledCalibration;
+#else
+  return NULL; /* the example is not a calibration of this device */
+#endif
+}

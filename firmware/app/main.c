@@ -48,7 +48,7 @@ int main(void) {
   StreamerSettings settings = kDefaultStreamerSettings;
   settings.framed = MAGCAL_FIRMWARE_FRAMED;
   settings.calibrated = MAGCAL_FIRMWARE_CALIBRATED;
-  streamer_init(&g_streamer, &bus, &kCompiledCalibration, &settings, systick_now_ms());
+  streamer_init(&g_streamer, &bus, calibration_compiled(), &settings, systick_now_ms());
 
   if (clock.source == CLOCK_PLL_FROM_IRC) {
     send_text(

@@ -378,6 +378,19 @@ TEST(StreamerTest, NoCalibrationMeansRawOutputAndSaysSo) {
   EXPECT_EQ(lines.front().text, "# no calibration compiled in\r\n");
 }
 
+// The firmware's main.c passes calibration_compiled(). Built without
+// MAGCAL_FIRMWARE_CALIBRATION (as this host library is), that is no calibration: the
+// example's illustrative numbers must never be applied to a real sensor, and `c` says so.
+TEST(StreamerTest, DefaultBuildHasNoCalibrationCompiledIn) {
+  EXPECT_EQ(calibration_compiled(), nullptr);
+  Harness h(kDefaultStreamerSettings, calibration_compiled());
+  streamer_command(&h.streamer, 'c');
+  const std::vector<Line> lines = h.Run(1);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.front().text, "# no calibration compiled in\r\n");
+  EXPECT_EQ(h.streamer.settings.calibrated, 0);
+}
+
 TEST(StreamerTest, LedBlinksOncePerSecondWhileStreaming) {
   Harness h;
   h.Run(200);

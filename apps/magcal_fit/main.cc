@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "exports.h"
+#include "field_arg.h"
 #include "magcal/fit.h"
 #include "magcal/read.h"
 #include "magcal/version.h"
@@ -70,18 +71,6 @@ int usage_error(const std::string& message) {
 
 std::string display_name(const std::string& input) {
   return input == "-" ? "<stdin>" : input;
-}
-
-// "48.5", "48.5uT" or "0.485 gauss": a positive number and optional units.
-bool parse_field(const std::string& text, double* value, std::string* units) {
-  const char* first = text.data();
-  const char* last = text.data() + text.size();
-  const auto result = std::from_chars(first, last, *value);
-  if (result.ec != std::errc() || !std::isfinite(*value) || !(*value > 0.0)) return false;
-  std::string rest(result.ptr, last);
-  rest.erase(0, rest.find_first_not_of(' '));
-  *units = rest;
-  return rest.find_first_of(" ,") == std::string::npos;
 }
 
 // An options struct's Validate() message starts with the field's name
@@ -135,10 +124,8 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
   }
   if (!flags.field.empty()) {
     double value = 0.0;
-    if (!parse_field(flags.field, &value, &config->field_units)) {
-      *error =
-          "--field: expected a positive number with optional units, e.g. 48.5uT, got '" +
-          flags.field + "'";
+    if (!magcal_apps::parse_field(flags.field, &value, &config->field_units)) {
+      *error = magcal_apps::field_error(flags.field);
       return false;
     }
     config->fit.field_strength = value;

@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -30,6 +31,7 @@ constexpr int kExitOutputError = 1;
 constexpr int kExitPortError = 2;
 constexpr int kExitUsage = 3;
 constexpr int kExitHangUp = 4;
+constexpr int kExitFitFailed = 5;
 
 class LogSession {
  public:
@@ -433,8 +435,10 @@ TEST(MagcalLog, FitWritesCalibrationNextToTheCsv) {
   ASSERT_TRUE(
       session.start_device({"--rate", "3000", "--samples", std::to_string(kSamples),
                             "--trajectory", "tumble", "--stay-open"}));
+  // --field takes magcal_fit's syntax, units included.
   EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--samples",
-                                std::to_string(kSamples), "--fit", "--units", "uT"}),
+                                std::to_string(kSamples), "--fit", "--units", "uT",
+                                "--field", "48.5uT"}),
             kExitOk)
       << session.logger_stderr();
   session.device().signal(SIGTERM);
@@ -450,6 +454,114 @@ TEST(MagcalLog, FitWritesCalibrationNextToTheCsv) {
   EXPECT_LT((calibration.offset - truth.offset).cwiseAbs().maxCoeff(), 0.1)
       << calibration.offset.transpose() << " vs " << truth.offset.transpose();
   EXPECT_EQ(session.summary()["fit"]["status"], "ok");
+  EXPECT_EQ(calibration.field_strength, 48.5);
+  EXPECT_EQ(calibration.raw_units, "uT");
+  EXPECT_EQ(calibration.field_units, "uT");
+}
+
+// Runs magcal_log with args (no device needed: these fail before the port is opened).
+int RunLogger(const ScratchDir& dir, std::vector<std::string> args, std::string* err) {
+  args.insert(args.begin(), MAGCAL_LOG_BIN);
+  Child child(args, dir / "out.txt", dir / "err.txt");
+  const int code = child.wait();
+  *err = child.stderr_text();
+  return code;
+}
+
+// With --force the fit (or the summary) written at the end would replace the recording:
+// refused at startup, before the port is opened (the port here does not exist, so
+// getting past this check would exit 2).
+TEST(MagcalLog, RefusesToWriteTheFitOrSummaryOverTheCsv) {
+  ScratchDir dir;
+  { std::ofstream(dir / "cal.json") << "precious\n"; }
+  { std::ofstream(dir / "out.csv") << "precious\n"; }
+  symlink((dir / "out.csv").c_str(), (dir / "link.json").c_str());
+  const std::string port = "/dev/does-not-exist";
+  const std::vector<std::vector<std::string>> cases = {
+      {"-o", dir / "cal.json", "--fit", "--force"},
+      {"-o", dir / "out.csv", "--fit", "--fit-output", dir / "out.csv", "--force"},
+      {"-o", dir / "out.csv", "--fit", "--fit-output", dir.path() + "/./out.csv"},
+      {"-o", dir / "out.csv", "--fit", "--fit-output", dir / "link.json", "--force"},
+      {"-o", dir / "out.csv", "--summary-json", dir / "out.csv", "--force"},
+      {"-o", dir / "new.csv", "--fit", "--summary-json", dir / "cal.json"},
+  };
+  for (const std::vector<std::string>& flags : cases) {
+    std::vector<std::string> args = {"-p", port};
+    args.insert(args.end(), flags.begin(), flags.end());
+    std::string err;
+    std::string command;
+    for (const std::string& arg : flags) command += arg + " ";
+    SCOPED_TRACE(command);
+    EXPECT_EQ(RunLogger(dir, args, &err), kExitUsage);
+    EXPECT_EQ(err.rfind("magcal_log: ", 0), 0u) << err;
+    EXPECT_TRUE(err.find("is the CSV") != std::string::npos ||
+                err.find("is the fit output") != std::string::npos)
+        << err;
+  }
+  EXPECT_EQ(testing::read_file(dir / "cal.json"), "precious\n");
+  EXPECT_EQ(testing::read_file(dir / "out.csv"), "precious\n");
+  EXPECT_FALSE(std::filesystem::exists(dir / "new.csv"));
+}
+
+// An existing cal.json without --force is refused before the session, as the CSV is,
+// rather than after it with the fit thrown away.
+TEST(MagcalLog, ExistingFitOutputIsRefusedAtTheStart) {
+  LogSession session;
+  { std::ofstream(session.dir / "cal.json") << "precious\n"; }
+  ASSERT_TRUE(session.start_device({"--rate", "1000", "--samples", "50"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--fit"}),
+            kExitOutputError);
+  const std::string err = session.logger_stderr();
+  EXPECT_NE(err.find("magcal_log: " + session.dir / "cal.json" +
+                     " exists; use --force to overwrite it"),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(err.find("logging"), std::string::npos) << "the session started: " << err;
+  EXPECT_FALSE(std::filesystem::exists(session.dir / "out.csv"));
+  EXPECT_EQ(testing::read_file(session.dir / "cal.json"), "precious\n");
+  session.device().signal(SIGTERM);
+  session.wait_device();
+}
+
+// A hang-up after too few samples for a fit: the refused fit (5) is what a script that
+// asked for --fit needs to see; the hang-up (4) would hide it.
+TEST(MagcalLog, RefusedFitOutranksAHangUp) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "1000", "--samples", "30"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--fit"}), kExitFitFailed)
+      << session.logger_stderr();
+  EXPECT_EQ(session.wait_device(), 0);
+  const nlohmann::json summary = session.summary();
+  EXPECT_EQ(summary["stop"], "device hung up") << summary.dump();
+  EXPECT_NE(summary["fit"]["status"], "ok");
+  EXPECT_EQ(summary["exit_code"], kExitFitFailed);
+  EXPECT_FALSE(std::filesystem::exists(session.dir / "cal.json"));
+  // The CSV is still complete.
+  ExpectSameSamples(session.logged(), session.sent(), /*compare_seq=*/true);
+}
+
+// Bad flag values: one line naming the flag and what it takes, with the app's prefix
+// (not CLI11's "Value 0 not in range 0.000000 to 1797693...").
+TEST(MagcalLog, BadFlagValuesNameTheFlag) {
+  ScratchDir dir;
+  const std::vector<std::vector<std::string>> cases = {
+      {"--samples", "0"},        {"--samples", "-3"},
+      {"--duration", "-1"},      {"--duration", "0"},
+      {"--duration", "nan"},     {"--field", "abc"},
+      {"--field", "0"},          {"--field", "-48.5uT"},
+      {"--until-coverage", "0"}, {"--until-coverage", "101"},
+  };
+  for (const std::vector<std::string>& flag : cases) {
+    SCOPED_TRACE(flag[0] + " " + flag[1]);
+    std::vector<std::string> args = {"-p", "/dev/does-not-exist", "-o", dir / "a.csv"};
+    args.insert(args.end(), flag.begin(), flag.end());
+    std::string err;
+    EXPECT_EQ(RunLogger(dir, args, &err), kExitUsage);
+    EXPECT_EQ(err.rfind("magcal_log: " + flag[0] + ": expected ", 0), 0u) << err;
+    EXPECT_NE(err.find(flag[1]), std::string::npos) << err;
+    EXPECT_EQ(err.find("1797693"), std::string::npos) << err;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "a.csv"));
 }
 
 }  // namespace

@@ -9,7 +9,7 @@ target_compile_options(magcal_log_core PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 
 add_executable(magcal_log main.cc)
-target_link_libraries(magcal_log PRIVATE magcal_log_core CLI11::CLI11
+target_link_libraries(magcal_log PRIVATE magcal_log_core CLI11::CLI11 magcal_apps_common
                       nlohmann_json::nlohmann_json)
 target_compile_options(magcal_log PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)

@@ -3,14 +3,16 @@
 //   magcal_log --port /dev/ttyACM0 --baud 115200 -o data.csv
 //   magcal_log -p /dev/ttyACM0 -o data.csv --until-coverage 90 --fit
 //
-// Exit codes (the first that applies):
-//   1  the output could not be created or written (the message says which file)
+// Exit codes (the first that applies; README "magcal_log"):
+//   1  an output could not be created or written, or exists without --force (the
+//      message says which file)
 //   2  the port could not be opened: missing, in use, no permission, not a serial port
-//   3  bad usage, including an unsupported baud rate
+//   3  bad usage: a bad flag value, an unsupported baud rate, two outputs on one file
+//   5  --fit was asked for and the fit failed or was refused (the CSV is complete);
+//      before 4, since a script asking for --fit must learn that it has no calibration
 //   4  the device hung up (EOF, EIO: unplugged?) or a read failed; every complete line
 //      received before that is in the CSV
 //   6  no sample was received
-//   5  --fit was asked for and the fit failed or was refused (the CSV is complete)
 //   0  stopped by --samples, --duration, --until-coverage, Ctrl-C, SIGTERM or SIGHUP
 #include <fcntl.h>
 #include <pthread.h>
@@ -24,10 +26,12 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
+#include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "field_arg.h"
 #include "logger.h"
 #include "magcal/fit.h"
 #include "magcal/json.h"
@@ -66,7 +70,7 @@ struct Flags {
   double until_coverage = 0.0;
   bool fit = false;
   std::string fit_output;
-  double field = 0.0;
+  std::string field;
   std::string units;
   bool verbose = false;
   std::string status = "auto";
@@ -80,6 +84,29 @@ std::string utc_now() {
   char text[32];
   std::strftime(text, sizeof text, "%Y-%m-%dT%H:%M:%SZ", &utc);
   return text;
+}
+
+int usage_error(const std::string& message) {
+  std::fprintf(stderr, "magcal_log: %s\nRun with --help for more information.\n",
+               message.c_str());
+  return kExitUsage;
+}
+
+// True when a and b name the same file, existing or not: a symlink or "./" spelling of
+// the CSV must not become the place the fit (or the summary) is written.
+bool same_file(const std::string& a, const std::string& b) {
+  std::error_code ec;
+  if (std::filesystem::equivalent(a, b, ec)) return true;
+  const std::filesystem::path canonical_a = std::filesystem::weakly_canonical(a, ec);
+  if (ec) return a == b;
+  const std::filesystem::path canonical_b = std::filesystem::weakly_canonical(b, ec);
+  if (ec) return a == b;
+  return canonical_a == canonical_b;
+}
+
+bool exists(const std::string& path) {
+  std::error_code ec;
+  return std::filesystem::exists(std::filesystem::symlink_status(path, ec));
 }
 
 std::string folder_of(const std::string& path) {
@@ -122,8 +149,8 @@ int main(int argc, char** argv) {
       "reads.\n"
       "Lines: 'x,y,z', '$MAG,<seq>,x,y,z*HH' (checksummed), '# message' (see "
       "docs/protocol.md).\nExit codes: 0 stopped as asked, 1 output error, 2 port error, "
-      "3 "
-      "usage, 4 device hung up, 5 fit failed, 6 no samples."};
+      "3 usage, 5 fit failed, 4 device hung up, 6 no samples (the first that "
+      "applies)."};
   app.set_version_flag("--version", std::string("magcal_log ") + MAGCAL_VERSION_STRING);
   Flags flags;
   app.add_option("-p,--port", flags.port, "Serial port, e.g. /dev/ttyACM0")->required();
@@ -131,20 +158,18 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("-o,--output", flags.output, "CSV file to create")->required();
   app.add_flag("--force", flags.force, "Overwrite the CSV (and cal.json) if they exist");
-  app.add_option("-n,--samples", flags.samples, "Stop after this many samples")
-      ->check(CLI::PositiveNumber);
-  app.add_option("--duration", flags.duration_s, "Stop after this many seconds")
-      ->check(CLI::PositiveNumber);
+  // Ranges are checked after parsing, for messages that say what is allowed.
+  app.add_option("-n,--samples", flags.samples, "Stop after this many samples (>= 1)");
+  app.add_option("--duration", flags.duration_s, "Stop after this many seconds (> 0)");
   app.add_option("--until-coverage", flags.until_coverage,
-                 "Stop once the samples cover this % of the sphere")
-      ->check(CLI::Range(1.0, 100.0));
+                 "Stop once the samples cover this % of the sphere (1 to 100)");
   app.add_flag("--fit", flags.fit, "Fit at the end and write cal.json next to the CSV");
   app.add_option(
       "--fit-output", flags.fit_output,
       "Where --fit writes the calibration (default: cal.json next to the CSV)");
   app.add_option("--field", flags.field,
-                 "Local field strength for --fit, in the units wanted for h (e.g. 48.5)")
-      ->check(CLI::PositiveNumber);
+                 "Local field strength for --fit with optional units, as magcal_fit "
+                 "--field (e.g. 48.5uT); default: the data's mean |m|");
   app.add_option("--units", flags.units,
                  "Units of the device's values, for the CSV header (e.g. uT); default "
                  "unknown");
@@ -159,34 +184,68 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {
-    const int code = app.exit(error);
-    return code == 0 ? kExitOk : kExitUsage;
+    if (error.get_exit_code() == 0) return app.exit(error);  // --help, --version
+    return usage_error(error.what());
+  }
+  if (app.count("--samples") > 0 && flags.samples < 1) {
+    return usage_error("--samples: expected a whole number of samples >= 1, got " +
+                       std::to_string(flags.samples));
+  }
+  if (app.count("--duration") > 0 &&
+      !(std::isfinite(flags.duration_s) && flags.duration_s > 0.0)) {
+    return usage_error("--duration: expected a number of seconds > 0, got " +
+                       app["--duration"]->as<std::string>());
+  }
+  if (app.count("--until-coverage") > 0 &&
+      !(flags.until_coverage >= 1.0 && flags.until_coverage <= 100.0)) {
+    return usage_error("--until-coverage: expected a percentage from 1 to 100, got " +
+                       app["--until-coverage"]->as<std::string>());
   }
   if (!magcal::logger::is_supported_baud_rate(flags.baud)) {
     std::string rates;
     for (const int rate : magcal::logger::supported_baud_rates()) {
       rates += (rates.empty() ? "" : ", ") + std::to_string(rate);
     }
-    std::fprintf(stderr, "magcal_log: baud rate %d is not supported; use one of %s\n",
-                 flags.baud, rates.c_str());
-    return kExitUsage;
+    return usage_error("baud rate " + std::to_string(flags.baud) +
+                       " is not supported; use one of " + rates);
   }
   if (!flags.units.empty() &&
       flags.units.find_first_of(",;\t \"\r\n") != std::string::npos) {
-    std::fprintf(stderr, "magcal_log: --units '%s' must be a single word, e.g. uT\n",
-                 flags.units.c_str());
-    return kExitUsage;
+    return usage_error("--units '" + flags.units + "' must be a single word, e.g. uT");
+  }
+  if (!flags.fit_output.empty() && !flags.fit) {
+    return usage_error("--fit-output needs --fit");
   }
   if (flags.fit && flags.fit_output.empty()) {
     flags.fit_output = folder_of(flags.output) + "cal.json";
   }
-  magcal::FitOptions fit_options;
-  if (flags.field > 0.0) fit_options.field_strength = flags.field;
-  std::string error;
-  if (!fit_options.Validate(&error)) {
-    std::fprintf(stderr, "magcal_log: %s\n", error.c_str());
-    return kExitUsage;
+  // Refused before the port is opened: with --force the later file would replace the
+  // recording.
+  if (flags.fit && same_file(flags.fit_output, flags.output)) {
+    return usage_error("the fit output " + flags.fit_output + " is the CSV " +
+                       flags.output +
+                       "; give -o another name or --fit-output another file");
   }
+  if (!flags.summary_json.empty() && same_file(flags.summary_json, flags.output)) {
+    return usage_error("--summary-json " + flags.summary_json + " is the CSV " +
+                       flags.output + "; give it another file");
+  }
+  if (!flags.summary_json.empty() && flags.fit &&
+      same_file(flags.summary_json, flags.fit_output)) {
+    return usage_error("--summary-json " + flags.summary_json + " is the fit output " +
+                       flags.fit_output + "; give it another file");
+  }
+  magcal::FitOptions fit_options;
+  std::string field_units;
+  if (!flags.field.empty()) {
+    double value = 0.0;
+    if (!magcal_apps::parse_field(flags.field, &value, &field_units)) {
+      return usage_error(magcal_apps::field_error(flags.field));
+    }
+    fit_options.field_strength = value;
+  }
+  std::string error;
+  if (!fit_options.Validate(&error)) return usage_error(error);
 
   magcal::logger::SerialPort port;
   const magcal::logger::PortStatus port_status =
@@ -195,6 +254,14 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "magcal_log: %s\n", error.c_str());
     return port_status == magcal::logger::PortStatus::kUnsupportedBaud ? kExitUsage
                                                                        : kExitPortError;
+  }
+  // Checked before the CSV is created and the session starts, so that a fit is never
+  // computed only to be discarded; write_new_file() still refuses (O_EXCL) if the file
+  // appears during the session.
+  if (flags.fit && !flags.force && exists(flags.fit_output)) {
+    std::fprintf(stderr, "magcal_log: %s exists; use --force to overwrite it\n",
+                 flags.fit_output.c_str());
+    return kExitOutputError;
   }
   magcal::logger::CsvWriter csv;
   if (!csv.open(flags.output, flags.force, &error)) {
@@ -273,7 +340,11 @@ int main(int argc, char** argv) {
                              ? static_cast<double>(counts.samples) / result.elapsed_s
                              : 0.0;
   std::optional<magcal::FitSummary> summary;
-  if (flags.fit && raw.cols() > 0) summary = magcal::fit(raw, fit_options);
+  if (flags.fit && raw.cols() > 0) {
+    summary = magcal::fit(raw, fit_options);
+    summary->calibration.raw_units = flags.units;
+    summary->calibration.field_units = flags.field.empty() ? flags.units : field_units;
+  }
   const magcal::Calibration* calibration =
       summary.has_value() && summary->ok() ? &summary->calibration : nullptr;
   const magcal::Coverage coverage =
@@ -328,12 +399,15 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "magcal_log: wrote %s\n", flags.fit_output.c_str());
       } else {
         std::fprintf(stderr, "magcal_log: %s\n", error.c_str());
-        if (exit_code == kExitOk) exit_code = kExitOutputError;
+        if (exit_code == kExitOk || exit_code == kExitHangUp)
+          exit_code = kExitOutputError;
       }
     } else {
       std::fprintf(stderr, "magcal_log: fit %s: %s; no calibration written\n",
                    to_string(summary->status), summary->message.c_str());
-      if (exit_code == kExitOk) exit_code = kExitFitFailed;
+      // Over a hang-up (4): the CSV is safe either way, but a script that asked for
+      // --fit must learn that there is no calibration.
+      if (exit_code == kExitOk || exit_code == kExitHangUp) exit_code = kExitFitFailed;
     }
   }
 

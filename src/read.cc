@@ -3,6 +3,7 @@
 // of the file or of one line (a line beyond max_line_bytes is discarded as it streams).
 #include "magcal/read.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -13,10 +14,15 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <new>
 #include <optional>
+#include <stdexcept>
 #include <string_view>
 #include <system_error>
 
+#include "algebraic_fit.h"
+#include "magcal/coverage.h"
+#include "magcal/fit.h"
 #include "read_internal.h"
 
 namespace magcal {
@@ -314,96 +320,170 @@ double time_scale(std::string_view name) {
 
 // ---------------------------------------------------------------- subsampling
 
-int direction_cell(const Eigen::Vector3d& direction, int bands) {
-  // Equal-area cells: by Archimedes' hat-box theorem equal steps in z cut the sphere
-  // into bands of equal area; band k is split into 2 * bands sectors of equal angle.
-  const double norm = direction.norm();
-  if (!(norm > 0.0)) return 0;
-  const double z = std::clamp(direction.z() / norm, -1.0, 1.0);
-  int band = static_cast<int>((z + 1.0) * 0.5 * bands);
-  band = std::clamp(band, 0, bands - 1);
-  const double azimuth = std::atan2(direction.y(), direction.x()) + M_PI;  // [0, 2 pi]
-  const int sectors = 2 * bands;
-  int sector = static_cast<int>(azimuth / (2.0 * M_PI) * sectors);
-  sector = std::clamp(sector, 0, sectors - 1);
-  return band * sectors + sector;
-}
-
 Subsampler::Subsampler(std::int64_t max_samples) : max_samples_(max_samples) {}
 
 void Subsampler::Add(const Eigen::Vector3d& raw, std::int64_t line, double time) {
   for (int i = 0; i < 3; ++i) xyz_.push_back(raw[i]);
   lines_.push_back(line);
   times_.push_back(time);
-  if (max_samples_ > 0 && size() >= 2 * max_samples_) Reduce();
+  // size() / 2 >= max rather than size() >= 2 * max: no overflow for any max.
+  if (max_samples_ > 0 && size() / 2 >= max_samples_) Reduce();
 }
 
 void Subsampler::Finish() {
   if (max_samples_ > 0 && size() > max_samples_) Reduce();
 }
 
-void Subsampler::Reduce() {
-  const std::int64_t n = size();
-  const std::int64_t keep = max_samples_;
-  // Robust centre: midpoint of the 1st and 99th percentiles per axis, so a few glitch
-  // rows cannot drag it (a bounding box of all points would follow them).
-  Eigen::Vector3d centre;
-  std::vector<double> axis_values(static_cast<std::size_t>(n));
-  for (int a = 0; a < 3; ++a) {
-    for (std::int64_t i = 0; i < n; ++i) axis_values[i] = xyz_[3 * i + a];
-    const std::size_t lo = static_cast<std::size_t>(0.01 * (n - 1));
-    const std::size_t hi = static_cast<std::size_t>(0.99 * (n - 1));
-    std::nth_element(axis_values.begin(), axis_values.begin() + lo, axis_values.end());
-    const double low = axis_values[lo];
-    std::nth_element(axis_values.begin(), axis_values.begin() + hi, axis_values.end());
-    centre[a] = 0.5 * (low + axis_values[hi]);
-  }
-  // About 8 samples per cell at the target size, between 2 x 4 and 40 x 80 cells.
-  const int bands = std::clamp(static_cast<int>(std::sqrt(keep / 16.0)), 2, 40);
-  cells_ = 2 * bands * bands;
-  std::vector<std::vector<std::int64_t>> members(static_cast<std::size_t>(cells_));
-  for (std::int64_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d d(xyz_[3 * i] - centre.x(), xyz_[3 * i + 1] - centre.y(),
-                            xyz_[3 * i + 2] - centre.z());
-    members[direction_cell(d, bands)].push_back(i);
-  }
-  // Water-filling: the largest per-cell quota q with sum min(count, q) <= keep, then the
-  // remainder goes one each to the fullest cells. Sparse cells keep every sample.
-  std::vector<std::int64_t> counts;
-  for (const auto& m : members) counts.push_back(static_cast<std::int64_t>(m.size()));
-  std::int64_t lo = 0, hi = n;
-  auto taken = [&counts](std::int64_t q) {
+namespace {
+
+// Water-filling over groups of candidate samples (each in time order): the largest
+// per-group quota q with sum min(count, q) <= budget, then the remainder one each to
+// the groups still holding more, in order. Sparse groups keep every sample; within a
+// group the kept ones are evenly spaced in time. Appends to *kept.
+void water_fill(const std::vector<std::vector<std::int64_t>>& groups, std::int64_t budget,
+                std::vector<std::int64_t>* kept) {
+  if (budget <= 0) return;
+  std::int64_t total = 0;
+  for (const auto& g : groups) total += static_cast<std::int64_t>(g.size());
+  auto taken = [&groups](std::int64_t q) {
     std::int64_t sum = 0;
-    for (std::int64_t c : counts) sum += std::min(c, q);
+    for (const auto& g : groups) sum += std::min(static_cast<std::int64_t>(g.size()), q);
     return sum;
   };
+  std::int64_t lo = 0, hi = total;
   while (lo < hi) {
-    const std::int64_t mid = (lo + hi + 1) / 2;
-    if (taken(mid) <= keep) {
+    const std::int64_t mid = lo + (hi - lo + 1) / 2;
+    if (taken(mid) <= budget) {
       lo = mid;
     } else {
       hi = mid - 1;
     }
   }
-  std::vector<std::int64_t> quota(counts.size());
-  std::int64_t remaining = keep;
-  for (std::size_t c = 0; c < counts.size(); ++c) {
-    quota[c] = std::min(counts[c], lo);
-    remaining -= quota[c];
-  }
-  for (std::size_t c = 0; c < counts.size() && remaining > 0; ++c) {
-    if (counts[c] > quota[c]) {
-      ++quota[c];
+  std::int64_t remaining = budget - taken(lo);
+  for (const auto& g : groups) {
+    const std::int64_t count = static_cast<std::int64_t>(g.size());
+    std::int64_t quota = std::min(count, lo);
+    if (remaining > 0 && count > quota) {
+      ++quota;
       --remaining;
     }
+    for (std::int64_t j = 0; j < quota; ++j) kept->push_back(g[j * count / quota]);
   }
-  // Within a cell, keep samples evenly spaced in time.
+}
+
+// Groups sample indices by cell (key), each group in index (time) order; indices with
+// key < 0 are left out.
+std::vector<std::vector<std::int64_t>> group_by(const std::vector<int>& key) {
+  const std::int64_t n = static_cast<std::int64_t>(key.size());
+  std::vector<std::int64_t> order;
+  order.reserve(key.size());
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (key[i] >= 0) order.push_back(i);
+  }
+  std::stable_sort(order.begin(), order.end(),
+                   [&key](std::int64_t a, std::int64_t b) { return key[a] < key[b]; });
+  std::vector<std::vector<std::int64_t>> groups;
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    if (k == 0 || key[order[k]] != key[order[k - 1]]) groups.emplace_back();
+    groups.back().push_back(order[k]);
+  }
+  return groups;
+}
+
+}  // namespace
+
+void Subsampler::Reduce() {
+  const std::int64_t n = size();
+  const std::int64_t keep = max_samples_;
+  const Eigen::Map<const Eigen::Matrix3Xd> raw(xyz_.data(), 3, n);
+  // The frame the fit will judge coverage in, approximately: an algebraic ellipsoid fit
+  // of the held samples, directions shape^-1 (m - centre) (within a few tenths of a
+  // degree of the refined fit's calibrated directions on real logs). When that fit
+  // fails (too few, degenerate, not an ellipsoid), directions about a robust centre:
+  // midpoint of the 1st and 99th percentiles per axis, so a few glitch rows cannot drag
+  // it.
+  Eigen::Vector3d centre;
+  Eigen::Matrix3d unwarp = Eigen::Matrix3d::Identity();
+  const AlgebraicFit ellipsoid = algebraic_fit(raw, Model::kSymmetric);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> shape(ellipsoid.shape);
+  // Axis ratio below 10: any magnetometer's soft iron is within a few tens of percent.
+  if (ellipsoid.status == FitStatus::kOk && ellipsoid.centre.allFinite() &&
+      shape.eigenvalues()(0) > 0.1 * shape.eigenvalues()(2)) {
+    centre = ellipsoid.centre;
+    unwarp = shape.eigenvectors() * shape.eigenvalues().cwiseInverse().asDiagonal() *
+             shape.eigenvectors().transpose();
+  } else {
+    std::vector<double> axis_values(static_cast<std::size_t>(n));
+    for (int a = 0; a < 3; ++a) {
+      for (std::int64_t i = 0; i < n; ++i) axis_values[i] = xyz_[3 * i + a];
+      const std::size_t lo = static_cast<std::size_t>(0.01 * (n - 1));
+      const std::size_t hi = static_cast<std::size_t>(0.99 * (n - 1));
+      std::nth_element(axis_values.begin(), axis_values.begin() + lo, axis_values.end());
+      const double low = axis_values[lo];
+      std::nth_element(axis_values.begin(), axis_values.begin() + hi, axis_values.end());
+      centre[a] = 0.5 * (low + axis_values[hi]);
+    }
+  }
+  Eigen::Matrix3Xd directions = unwarp * (raw.colwise() - centre);
+  // A sample at the centre itself has no direction: it is only kept by the last step.
+  auto cells_of = [&directions](int cells) {
+    std::vector<int> key(static_cast<std::size_t>(directions.cols()), -1);
+    for (Eigen::Index i = 0; i < directions.cols(); ++i) {
+      const double norm = directions.col(i).norm();
+      if (norm > 0.0 && std::isfinite(norm))
+        key[i] = coverage_cell(directions.col(i), cells);
+    }
+    return key;
+  };
   std::vector<std::int64_t> kept;
-  kept.reserve(static_cast<std::size_t>(keep));
-  for (std::size_t c = 0; c < members.size(); ++c) {
-    const auto& m = members[c];
-    const std::int64_t count = static_cast<std::int64_t>(m.size());
-    for (std::int64_t j = 0; j < quota[c]; ++j) kept.push_back(m[j * count / quota[c]]);
+  kept.reserve(static_cast<std::size_t>(std::min(keep, n)));
+  // 1. One sample in each of the fit's coverage cells (CoverageOptions().cells of them,
+  // coverage_cell()): the one nearest the cell's centre, about 10 degrees from its edges,
+  // so a small difference between this frame and the fit's cannot move it out. With
+  // fewer samples to keep than covered cells, the fullest cells get one.
+  const int coverage_cells = CoverageOptions().cells;
+  {
+    std::vector<int> key = cells_of(coverage_cells);
+    std::vector<std::pair<std::int64_t, std::int64_t>> chosen;  // (-count, sample)
+    for (const auto& group : group_by(key)) {
+      const Eigen::Vector3d middle = coverage_cell_centre(key[group[0]], coverage_cells);
+      std::int64_t best = group[0];
+      double best_cos = -2.0;
+      for (std::int64_t i : group) {
+        const double cos = middle.dot(directions.col(i).normalized());
+        if (cos > best_cos) {
+          best_cos = cos;
+          best = i;
+        }
+      }
+      chosen.emplace_back(-static_cast<std::int64_t>(group.size()), best);
+    }
+    if (static_cast<std::int64_t>(chosen.size()) > keep) {
+      std::stable_sort(chosen.begin(), chosen.end(),
+                       [](const auto& a, const auto& b) { return a.first < b.first; });
+      chosen.resize(static_cast<std::size_t>(keep));
+    }
+    for (const auto& c : chosen) kept.push_back(c.second);
+  }
+  // 2. The rest spread evenly over a finer grid, about 8 samples per cell at the target
+  // size (coverage_cells to kMaxFineCells cells), the rest evenly in time.
+  constexpr std::int64_t kMaxFineCells = 3200;
+  const int fine_cells =
+      static_cast<int>(std::clamp<std::int64_t>(keep / 8, coverage_cells, kMaxFineCells));
+  cells_ = fine_cells;
+  {
+    std::vector<int> key = cells_of(fine_cells);
+    for (std::int64_t i : kept) key[i] = -1;
+    water_fill(group_by(key), keep - static_cast<std::int64_t>(kept.size()), &kept);
+  }
+  // 3. Samples without a direction, if the budget still allows.
+  if (static_cast<std::int64_t>(kept.size()) < keep) {
+    std::vector<int> key(static_cast<std::size_t>(n), -1);
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double norm = directions.col(i).norm();
+      if (!(norm > 0.0 && std::isfinite(norm))) key[i] = 0;
+    }
+    water_fill(group_by(key), keep - static_cast<std::int64_t>(kept.size()), &kept);
   }
   std::sort(kept.begin(), kept.end());
   std::vector<double> xyz;
@@ -433,6 +513,9 @@ struct Layout {
   std::optional<std::size_t> time;
   double time_scale = 1.0;
   std::size_t min_fields = 3;
+  // No header and 4 columns: field 1 is taken for a timestamp or counter only while it
+  // never decreases (checked on every line).
+  bool leading_counter = false;
 };
 
 class Reader {
@@ -484,6 +567,9 @@ class Reader {
   std::int64_t comment_lines_ = 0;  // blank or '#'
   std::int64_t text_lines_ = 0;     // non-numeric lines before the layout
   bool all_times_ = true;
+  // Layout::leading_counter: the last value of field 1 and its line.
+  std::optional<double> last_leading_;
+  std::int64_t last_leading_line_ = 0;
   std::optional<std::array<std::size_t, 3>> user_indices_;
   const SampleSink* sink_ = nullptr;  // streaming: samples go here, not to subsampler_
   std::int64_t streamed_ = 0;
@@ -597,7 +683,8 @@ bool Reader::StartWithoutHeader(std::size_t field_count, char separator) {
   } else if (field_count == 3) {
     layout.mag = {0, 1, 2};
   } else if (field_count == 4) {
-    layout.mag = {1, 2, 3};  // a leading timestamp or sample counter
+    layout.mag = {1, 2, 3};         // a leading timestamp or sample counter...
+    layout.leading_counter = true;  // ...as long as it never decreases
   } else if (field_count > 4) {
     report_.status = ReadReport::Status::kBadColumns;
     const std::string example = std::to_string(field_count - 2) + "," +
@@ -680,6 +767,30 @@ bool Reader::ParseData(const std::vector<std::string_view>& fields,
                        ReadReport::Status::kMalformed);
     }
   }
+  if (layout.leading_counter) {
+    // A time or counter never decreases; x, y, z, temperature (say) does within a few
+    // lines of a turning sensor. Fitting y, z, temperature would fail as "coplanar",
+    // blaming the user: stop here and ask instead.
+    double leading = 0.0;
+    if (parse_number(fields[0], decimal_comma, &leading) == NumberKind::kFinite) {
+      if (last_leading_ && leading < *last_leading_) {
+        char previous[32];
+        std::snprintf(previous, sizeof previous, "%.10g", *last_leading_);
+        report_.status = ReadReport::Status::kBadColumns;
+        report_.message =
+            "line " + std::to_string(line_number_) + " has " +
+            std::to_string(fields.size()) +
+            " numeric columns and no header, and column 1 decreases there (from " +
+            previous + " on line " + std::to_string(last_leading_line_) + " to " +
+            excerpt(fields[0]) +
+            "), so it is not a timestamp or counter: choose the magnetometer columns " +
+            "with --columns (e.g. --columns 1,2,3 when the 4th is a temperature)";
+        return false;
+      }
+      last_leading_ = leading;
+      last_leading_line_ = line_number_;
+    }
+  }
   double time = 0.0;
   if (layout.time) {
     double t = 0.0;
@@ -721,7 +832,9 @@ bool Reader::HandleLine(std::string_view line, bool overlong) {
   }
   const char separator = layout_ ? layout_->separator : detect_separator(line);
   if (!split_fields(line, separator, options_.max_columns, &fields_)) {
-    if (layout_) ++data_lines_;
+    // Counted as a data line even before the layout: a file of nothing but such lines
+    // must say why, not "only blank lines and comments".
+    ++data_lines_;
     return Malformed(
         "more than " + std::to_string(options_.max_columns) + " fields (max_columns)",
         ReadReport::Status::kLimit);
@@ -920,6 +1033,10 @@ bool ReadOptions::Validate(std::string* error) const {
   if (max_samples > 0 && max_samples < 10) {
     return fail("max_samples must be 0 (keep all) or at least 10");
   }
+  if (max_samples > kMaxSamplesLimit) {
+    return fail("max_samples must be at most " + std::to_string(kMaxSamplesLimit) +
+                " (11 days of a 100 Hz log); use 0 to keep every sample");
+  }
   if (max_reported_errors < 0) return fail("max_reported_errors must be >= 0");
   return true;
 }
@@ -938,8 +1055,23 @@ ReadReport read(std::istream& input, const ReadOptions& options, const SampleSin
     report.message = error;
     return report;
   }
-  internal::Reader reader(options, &report, samples, sink);
-  reader.Run(input);
+  // Memory is bounded by the samples kept, but a machine can still run out of it: say
+  // so rather than let std::bad_alloc cross the API.
+  try {
+    internal::Reader reader(options, &report, samples, sink);
+    reader.Run(input);
+  } catch (const std::exception& e) {
+    // Only allocation failures are caught; anything else (the sink's own) is the
+    // caller's.
+    if (dynamic_cast<const std::bad_alloc*>(&e) == nullptr &&
+        dynamic_cast<const std::length_error*>(&e) == nullptr) {
+      throw;
+    }
+    report.status = ReadReport::Status::kLimit;
+    report.message = "out of memory after " + std::to_string(report.lines_total) +
+                     " lines (" + std::to_string(report.samples_read) +
+                     " samples): keep fewer with max_samples";
+  }
   if (!report.ok()) {
     // Never hand back a partial set with an error status.
     const auto names = samples->column_names;

@@ -58,14 +58,13 @@ enum class NumberKind { kFinite, kNonFinite, kOutOfRange, kNotANumber };
 // Underflow ("1e-400") reads as 0; overflow ("1e400") is kOutOfRange.
 NumberKind parse_number(std::string_view field, bool decimal_comma, double* value);
 
-// Equal-area cell of a direction: `bands` bands equal in z, each cut into 2 * bands
-// equal sectors of azimuth; 2 * bands^2 cells, numbered band * 2 * bands + sector.
-int direction_cell(const Eigen::Vector3d& direction, int bands);
-
 // Keeps every sample, or, with max_samples > 0, at most about max_samples of them chosen
 // to preserve the coverage of directions: whenever 2 x max_samples are held, their
-// directions about a robust centre are binned into equal-area cells and each cell keeps
-// an equal share (all of a sparse cell), evenly spaced in time. Memory: O(max_samples).
+// directions about a robust centre are binned into equal-area cells (coverage_cell(),
+// on a grid that refines the fit's coverage grid of CoverageOptions().cells cells) and
+// each cell keeps an equal share (all of a sparse cell), evenly spaced in time. With
+// max_samples >= CoverageOptions().cells every coverage cell that held a sample (about
+// the robust centre) still holds one. Memory: O(max_samples).
 class Subsampler {
  public:
   explicit Subsampler(std::int64_t max_samples);
@@ -78,6 +77,7 @@ class Subsampler {
   const std::vector<std::int64_t>& lines() const { return lines_; }
   const std::vector<double>& times() const { return times_; }
   bool reduced() const { return reduced_; }
+  // Cells of the finer grid used by the last reduction, 0 before any.
   int cells() const { return cells_; }
 
  private:

@@ -34,8 +34,10 @@ struct ReadOptions {
   // or three 1-based indices ("7,8,9"). Empty: detect them from a header row by name
   // (mag_x, mx, m_x, MagX, mag_x_uT, imu_mag_x, "mag x (uT)"... case insensitive); with
   // no such header, a 3-column file uses its three columns and a 4-column file its last
-  // three (a leading timestamp); wider files without a header are refused
-  // (kBadColumns): guessing there would fit the wrong sensor.
+  // three (a leading timestamp or counter) while its first column never decreases; at
+  // the first line where it does (x, y, z, temperature, say) reading stops with
+  // kBadColumns. Wider files without a header are refused (kBadColumns): guessing there
+  // would fit the wrong sensor.
   std::vector<std::string> columns;
   // Any malformed line is an error (status kMalformed) instead of being skipped.
   bool strict = false;
@@ -50,13 +52,20 @@ struct ReadOptions {
   // (1e308, say) is corruption, and it would wreck the fit's conditioning.
   double max_abs_value = 1e9;
   // Keep at most this many samples, chosen to preserve coverage of the sphere rather
-  // than the first N. 0 keeps all.
+  // than the first N: with max_samples >= CoverageOptions().cells (100) every coverage
+  // cell the whole input visits keeps a sample (about a robust centre; the fit's frame
+  // can move a few boundary cells). 0 keeps all; otherwise 10 to kMaxSamplesLimit.
   std::int64_t max_samples = 0;
+  // Largest accepted max_samples. 1e8: 11 days of a 100 Hz log, 100 times the 10^6
+  // samples the fit is sized for; a larger value is a typo or a "no limit" meant as 0,
+  // and it keeps the subsampler's counts (2 x max_samples) far from overflow.
+  static constexpr std::int64_t kMaxSamplesLimit = 100000000;
   // How many malformed lines are reported individually in ReadReport::errors.
   int max_reported_errors = 5;
 
   // False, with the reason, when columns is neither empty nor three names or three
-  // 1-based indices, or a limit is zero.
+  // 1-based indices, a limit is zero, or max_samples is outside 0
+  // or 10..kMaxSamplesLimit.
   bool Validate(std::string* error) const;
 };
 
@@ -72,7 +81,8 @@ struct ReadReport {
     kNoSamples,       // readable, but no usable sample (empty, header only, garbage)
     kMalformed,       // strict mode and a malformed line was seen
     kBadColumns,      // columns not found, or no header and too many columns to guess
-    kLimit,           // strict mode and a line broke max_line_bytes or max_columns
+    kLimit,           // strict mode and a line broke max_line_bytes or max_columns, or
+                      // out of memory
     kInvalidOptions,  // ReadOptions::Validate failed
   };
   Status status = Status::kOk;

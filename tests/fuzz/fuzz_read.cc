@@ -3,6 +3,9 @@
 // Input: the first byte picks the options, the rest is the file.
 //   bit 0  strict            bit 1  max_line_bytes = 64    bit 2  max_columns = 8
 //   bit 3  max_samples = 10  bits 4-5  columns: detect / "2,3,4" / "mx,my,mz" / "1,2,3"
+//   bits 6-7  max_samples: 1 = 100 (the coverage grid), 2 = ReadOptions::kMaxSamplesLimit
+//             (must not allocate for it); 0 and 3 leave bit 3's choice (so the older
+//             seeds, 0xff among them, mean what they did)
 // Traps when an invariant of ReadReport and Samples breaks (read.h, samples.h).
 #include <cmath>
 #include <cstddef>
@@ -29,6 +32,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (flags & 2) options.max_line_bytes = 64;
   if (flags & 4) options.max_columns = 8;
   if (flags & 8) options.max_samples = 10;
+  if (((flags >> 6) & 3) == 1) options.max_samples = 100;
+  if (((flags >> 6) & 3) == 2)
+    options.max_samples = magcal::ReadOptions::kMaxSamplesLimit;
   switch ((flags >> 4) & 3) {
     case 1:
       options.columns = {"2", "3", "4"};

@@ -42,6 +42,13 @@ FitSummary failure(FitSummary summary, FitStatus status, std::string message) {
   return summary;
 }
 
+// The median (upper median for an even count) of *values, which it reorders.
+double median_in_place(std::vector<double>* values) {
+  auto middle = values->begin() + static_cast<std::ptrdiff_t>(values->size() / 2);
+  std::nth_element(values->begin(), middle, values->end());
+  return *middle;
+}
+
 // Median of |(|M^-1 (m - b)| - 1)|, a scale-free measure of how far samples are from
 // the ellipsoid (in units of its semi-axes).
 double median_relative_residual(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
@@ -53,9 +60,7 @@ double median_relative_residual(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
     residuals[static_cast<std::size_t>(i)] =
         std::abs((shape_inverse * (raw.col(i) - centre)).norm() - 1.0);
   }
-  auto middle = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
-  std::nth_element(residuals.begin(), middle, residuals.end());
-  return *middle;
+  return median_in_place(&residuals);
 }
 
 // The algebraic fit is least squares on a quartic residual, so a few percent of gross
@@ -71,22 +76,17 @@ constexpr double kGrossDistanceRatio = 5.0;
 Eigen::Matrix3Xd without_gross_samples(const Eigen::Ref<const Eigen::Matrix3Xd>& raw) {
   const std::size_t n = static_cast<std::size_t>(raw.cols());
   std::vector<double> values(n);
-  auto median = [&values, n]() {
-    auto middle = values.begin() + static_cast<std::ptrdiff_t>(n / 2);
-    std::nth_element(values.begin(), middle, values.end());
-    return *middle;
-  };
   Eigen::Vector3d centre;
   for (int axis = 0; axis < 3; ++axis) {
     for (std::size_t i = 0; i < n; ++i)
       values[i] = raw(axis, static_cast<Eigen::Index>(i));
-    centre(axis) = median();
+    centre(axis) = median_in_place(&values);
   }
   for (std::size_t i = 0; i < n; ++i) {
     values[i] = (raw.col(static_cast<Eigen::Index>(i)) - centre).norm();
   }
   std::vector<double> distances = values;
-  const double limit = kGrossDistanceRatio * median();
+  const double limit = kGrossDistanceRatio * median_in_place(&values);
   Eigen::Index kept = 0;
   for (double d : distances) kept += d <= limit ? 1 : 0;
   Eigen::Matrix3Xd trimmed(3, kept);
@@ -119,9 +119,7 @@ constexpr double kRescaleTolerance = 0.25;
 double median_abs(const Eigen::VectorXd& values) {
   std::vector<double> magnitudes(values.data(), values.data() + values.size());
   for (double& v : magnitudes) v = std::abs(v);
-  auto middle = magnitudes.begin() + static_cast<std::ptrdiff_t>(magnitudes.size() / 2);
-  std::nth_element(magnitudes.begin(), middle, magnitudes.end());
-  return *middle;
+  return median_in_place(&magnitudes);
 }
 
 // One model refined: the ellipsoid, the closest-point directions and distances, and
@@ -649,6 +647,8 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
         references.push_back(
             fit_model(raw, model, chosen->ellipsoid, options, options.loss, loss_scale));
         if (references.back().ok) assess(options, &references.back());
+        // The largest model pinned down is the reference: no need for a smaller one.
+        if (references.back().ok && references.back().conditioned) break;
       }
     }
     const ModelFit* reference = nullptr;
@@ -760,11 +760,11 @@ std::vector<Clip> find_clips(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
       for (std::int64_t index : clip.samples) {
         distances.push_back(projector.project(raw.col(index)).signed_distance);
       }
-      auto middle = distances.begin() + static_cast<std::ptrdiff_t>(distances.size() / 2);
-      std::nth_element(distances.begin(), middle, distances.end());
       const double median_sd = kMedianEfficiency * noise_sigma /
                                std::sqrt(static_cast<double>(distances.size()));
-      if (*middle < -kClipSigmas * median_sd) clips.push_back(std::move(clip));
+      if (median_in_place(&distances) < -kClipSigmas * median_sd) {
+        clips.push_back(std::move(clip));
+      }
     }
   }
   return clips;

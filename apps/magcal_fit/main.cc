@@ -31,6 +31,7 @@
 #include "magcal/read.h"
 #include "magcal/version.h"
 #include "output.h"
+#include "same_file.h"
 
 namespace {
 
@@ -139,24 +140,6 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
   return true;
 }
 
-// True when a and b name the same file: the same path once made absolute and
-// normalised, or (for existing files) the same inode, so that "./x" and a hard link
-// count too.
-bool same_file(const std::string& a, const std::string& b) {
-  namespace fs = std::filesystem;
-  std::error_code ec;
-  if (fs::equivalent(a, b, ec) && !ec) return true;
-  const fs::path absolute_a = fs::absolute(a, ec);
-  if (ec) return a == b;
-  const fs::path absolute_b = fs::absolute(b, ec);
-  if (ec) return a == b;
-  const fs::path canonical_a = fs::weakly_canonical(absolute_a, ec);
-  if (ec) return a == b;
-  const fs::path canonical_b = fs::weakly_canonical(absolute_b, ec);
-  if (ec) return a == b;
-  return canonical_a == canonical_b;
-}
-
 // One file to write: its path, its text, and the open stream while staged.
 struct PendingFile {
   std::string flag;  // "-o" or "--plot", for messages
@@ -216,7 +199,7 @@ bool distinct_paths(const Flags& flags, std::string* error) {
   if (!flags.plot.empty()) named.push_back({"--plot", flags.plot});
   for (std::size_t i = 0; i < named.size(); ++i) {
     for (std::size_t j = i + 1; j < named.size(); ++j) {
-      if (same_file(named[i].second, named[j].second)) {
+      if (magcal_apps::same_file(named[i].second, named[j].second)) {
         *error = named[j].first + " " + named[j].second + " and " + named[i].first + " " +
                  named[i].second + " are the same file; choose another " +
                  named[j].first + " path";

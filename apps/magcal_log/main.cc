@@ -37,6 +37,7 @@
 #include "magcal/json.h"
 #include "magcal/version.h"
 #include "monitor.h"
+#include "same_file.h"
 #include "serial_port.h"
 
 namespace {
@@ -90,18 +91,6 @@ int usage_error(const std::string& message) {
   std::fprintf(stderr, "magcal_log: %s\nRun with --help for more information.\n",
                message.c_str());
   return kExitUsage;
-}
-
-// True when a and b name the same file, existing or not: a symlink or "./" spelling of
-// the CSV must not become the place the fit (or the summary) is written.
-bool same_file(const std::string& a, const std::string& b) {
-  std::error_code ec;
-  if (std::filesystem::equivalent(a, b, ec)) return true;
-  const std::filesystem::path canonical_a = std::filesystem::weakly_canonical(a, ec);
-  if (ec) return a == b;
-  const std::filesystem::path canonical_b = std::filesystem::weakly_canonical(b, ec);
-  if (ec) return a == b;
-  return canonical_a == canonical_b;
 }
 
 bool exists(const std::string& path) {
@@ -221,17 +210,18 @@ int main(int argc, char** argv) {
   }
   // Refused before the port is opened: with --force the later file would replace the
   // recording.
-  if (flags.fit && same_file(flags.fit_output, flags.output)) {
+  if (flags.fit && magcal_apps::same_file(flags.fit_output, flags.output)) {
     return usage_error("the fit output " + flags.fit_output + " is the CSV " +
                        flags.output +
                        "; give -o another name or --fit-output another file");
   }
-  if (!flags.summary_json.empty() && same_file(flags.summary_json, flags.output)) {
+  if (!flags.summary_json.empty() &&
+      magcal_apps::same_file(flags.summary_json, flags.output)) {
     return usage_error("--summary-json " + flags.summary_json + " is the CSV " +
                        flags.output + "; give it another file");
   }
   if (!flags.summary_json.empty() && flags.fit &&
-      same_file(flags.summary_json, flags.fit_output)) {
+      magcal_apps::same_file(flags.summary_json, flags.fit_output)) {
     return usage_error("--summary-json " + flags.summary_json + " is the fit output " +
                        flags.fit_output + "; give it another file");
   }

@@ -19,6 +19,7 @@ set_target_properties(magcal_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
 configure_file(version.h.in ${PROJECT_BINARY_DIR}/include/magcal/version.h @ONLY)
 
 add_library(magcal
+  compare.cc
   simulate.cc
   trajectory.cc
   field_model.cc

@@ -29,6 +29,9 @@ find_package(Ceres 2.0 REQUIRED)
 find_package(nlohmann_json 3.9 REQUIRED)
 
 add_subdirectory(src)
+if(MAGCAL_BUILD_APPS OR MAGCAL_BUILD_TESTS)
+  include(cmake/MagcalFirmwareHost.cmake)  # the firmware's C for the host
+endif()
 
 if(MAGCAL_BUILD_APPS)
   find_package(CLI11 2.0 REQUIRED)

@@ -68,6 +68,7 @@ std::string DeviceModel::sample_line() {
   const float x = static_cast<float>(chunk_.raw(0, chunk_position_));
   const float y = static_cast<float>(chunk_.raw(1, chunk_position_));
   const float z = static_cast<float>(chunk_.raw(2, chunk_position_));
+  last_sample_ = {x, y, z};
   char line[MAGCAL_PROTOCOL_MAX_FORMATTED + 1];
   const std::size_t n =
       protocol_ == LineProtocol::kFramed

@@ -4,6 +4,7 @@
 #ifndef MAGCAL_APPS_MAGCAL_SIM_DEVICE_MODEL_H_
 #define MAGCAL_APPS_MAGCAL_SIM_DEVICE_MODEL_H_
 
+#include <array>
 #include <cstdint>
 #include <random>
 #include <string>
@@ -34,6 +35,9 @@ class DeviceModel {
   // The current sample's line, with its "\r\n". A sample beyond the protocol's range (a
   // huge --offset) gives a line with a bad value, as such a device would send.
   std::string sample_line();
+  // The values of the last sample_line(), as floats before formatting (what the
+  // firmware's on-device calibration fits).
+  const std::array<float, 3>& last_sample() const { return last_sample_; }
   // The --record row ("seq,x,y,z\n", values as sent) of a line sample_line() gave.
   std::string record_row(const std::string& line) const;
   // The bytes fault `kind` sends now; `number` counts the faults of that kind so far
@@ -51,6 +55,7 @@ class DeviceModel {
   Simulation chunk_;
   Eigen::Index chunk_position_ = 0;
   std::int64_t chunk_count_ = 0;
+  std::array<float, 3> last_sample_{};
 };
 
 }  // namespace magcal::sim

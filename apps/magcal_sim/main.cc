@@ -259,7 +259,8 @@ void add_pty_flags(CLI::App* app, Flags* flags) {
       "--pty", flags->pty,
       "Open a pseudo-terminal, print its path, stream samples at --rate (keys: g "
       "garbage, l long, c checksum, d drop, p partial, v bad value, m message, h "
-      "hang up, q quit)");
+      "hang up, q quit); the device answers the on-device calibration's commands "
+      "s, e, z, g sent on the pty (docs/protocol.md)");
   pty->add_option("--protocol", flags->protocol,
                   "plain: x,y,z; framed: $MAG,seq,x,y,z*HH")
       ->check(CLI::IsMember({"plain", "framed"}))

@@ -12,6 +12,7 @@
 #include <random>
 
 #include "cli.h"
+#include "device_calibration.h"
 #include "device_model.h"
 #include "output_file.h"
 #include "pty_port.h"
@@ -63,6 +64,8 @@ class Device {
     }
     if (options_.keys) open_keys();
     pty_.set_keys(&keys_fd_, [this] { read_keys(); });
+    pty_.set_input_handler(
+        [this](const char* bytes, std::size_t size) { on_input(bytes, size); });
     std::fprintf(path_out, "%s\n", pty_.path().c_str());
     std::fflush(path_out);
     // The first line on stdout is the path alone, for scripts; the words are for people.
@@ -206,6 +209,24 @@ class Device {
     if (!write(line)) return;
     ++report_->samples_sent;
     if (record_ != nullptr) std::fputs(model_.record_row(line).c_str(), record_);
+    std::string answer;  // a calibration run's progress line, when one is due
+    calibration_.sample(model_.last_sample(), now_ms(), &answer);
+    if (!answer.empty()) write(answer);
+  }
+
+  // The reader's bytes: the on-device calibration's commands (device_calibration.h).
+  void on_input(const char* bytes, std::size_t size) {
+    for (std::size_t i = 0; i < size; ++i) {
+      std::string answer;
+      calibration_.command(bytes[i], now_ms(), &answer);
+      if (!answer.empty()) write(answer);
+    }
+  }
+
+  std::uint32_t now_ms() const {
+    return static_cast<std::uint32_t>(
+        std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - start_)
+            .count());
   }
 
   void inject(FaultKind kind) {
@@ -238,6 +259,7 @@ class Device {
   std::multimap<std::int64_t, FaultKind> pending_;
   std::vector<FaultKind> keyed_;
   bool hung_up_ = false;
+  DeviceCalibration calibration_;
 };
 
 }  // namespace

@@ -5,7 +5,9 @@
 // protocol of magcal/protocol.h at a fixed rate. Faults are injected on a schedule
 // (--fault KIND@INDEX[:COUNT]), at random (--fault-rate), or on demand by keys on stdin.
 // Every sample line sent intact is recorded (--record) so that a test can compare what
-// the logger wrote with what the device sent, value by value.
+// the logger wrote with what the device sent, value by value. The device also answers
+// the on-device calibration's commands (s, e, z, g; docs/protocol.md) that the reader
+// writes to the pty, with the firmware's own run (device_calibration.h).
 //
 // The pieces: faults.h names the faults, device_model.h makes the bytes of the samples
 // and faults, pty_port.h is the pty and its waits, and this file's Device (pty_device.cc)

@@ -92,8 +92,10 @@ bool PtyPort::wait_until(Clock::time_point deadline) {
     const short revents = poll_with_keys(master_, POLLIN, timeout_ms);
     if (stopped()) return false;
     if (revents & POLLIN) {
-      char discard[4096];  // whatever the reader writes (nothing, with magcal_log)
-      while (read(master_, discard, sizeof discard) > 0) {
+      char input[4096];  // what the reader writes: commands, or nothing
+      ssize_t n;
+      while ((n = read(master_, input, sizeof input)) > 0) {
+        if (input_handler_) input_handler_(input, static_cast<std::size_t>(n));
       }
     }
     if (Clock::now() >= deadline) return true;

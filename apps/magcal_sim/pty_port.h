@@ -8,9 +8,11 @@
 #define MAGCAL_APPS_MAGCAL_SIM_PTY_PORT_H_
 
 #include <chrono>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
 
 #include "stop_signals.h"
 
@@ -47,7 +49,14 @@ class PtyPort {
 
   // Waits until another program opens the slave. False if stopped first.
   bool wait_for_reader();
-  // Sleeps until `deadline`, discarding what the reader writes. False if stopped first.
+  // What the reader writes (the commands of protocol 2) goes to `handler`; without one
+  // it is discarded.
+  void set_input_handler(
+      std::function<void(const char* bytes, std::size_t size)> handler) {
+    input_handler_ = std::move(handler);
+  }
+  // Sleeps until `deadline`, passing what the reader writes to the input handler. False
+  // if stopped first.
   bool wait_until(Clock::time_point deadline);
 
   // Writes all of `bytes`. When the pty is full: with `drop_when_full` a write that finds
@@ -77,6 +86,7 @@ class PtyPort {
   std::string path_;
   const int* keys_fd_ = nullptr;
   std::function<void()> on_keys_;
+  std::function<void(const char*, std::size_t)> input_handler_;
 };
 
 }  // namespace magcal::sim

@@ -1,41 +1,6 @@
-# Host builds of the firmware's hardware-independent parts (sensor driver, streamer,
-# calibration), tested against a simulated MPU-9250/AK8963 on a simulated I2C bus. The
-# line formatter is the library's own protocol target (src/protocol/), magcal::protocol.
+# The host builds of the firmware (magcal_firmware_host, magcal_firmware_fit) are defined
+# in cmake/MagcalFirmwareHost.cmake: magcal_sim links them too.
 set(firmware_dir ${PROJECT_SOURCE_DIR}/firmware)
-add_library(magcal_firmware_host STATIC
-  ${firmware_dir}/sensors/i2c_bus.c
-  ${firmware_dir}/sensors/mpu9250.c
-  ${firmware_dir}/app/calibration.c
-  ${firmware_dir}/app/calibration_data.c
-  ${firmware_dir}/app/calrun.c
-  ${firmware_dir}/app/calstore.c
-  ${firmware_dir}/app/streamer.c
-  ${firmware_dir}/app/text.c)
-target_include_directories(magcal_firmware_host PUBLIC
-  ${firmware_dir}/sensors ${firmware_dir}/app)
-target_link_libraries(magcal_firmware_host PUBLIC magcal::protocol magcal_firmware_fit)
-set_target_properties(magcal_firmware_host PROPERTIES
-  C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-target_compile_options(magcal_firmware_host PRIVATE
-  $<$<C_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wshadow -Wdouble-promotion>)
-
-# The on-device fit (firmware/fit), built for the host from the same C as the Cortex-M3
-# image. -ffp-contract=off on both: no fused multiply-add, so that the two builds
-# round alike (firmware/fit/magfit_math.h).
-add_library(magcal_firmware_fit STATIC
-  ${firmware_dir}/fit/magfit.c
-  ${firmware_dir}/fit/magfit_cells.c
-  ${firmware_dir}/fit/magfit_math.c
-  ${firmware_dir}/fit/magfit_model.c
-  ${firmware_dir}/fit/magfit_refine.c
-  ${firmware_dir}/fit/magfit_solve.c)
-target_include_directories(magcal_firmware_fit PUBLIC
-  ${firmware_dir}/fit ${firmware_dir}/app)
-set_target_properties(magcal_firmware_fit PROPERTIES
-  C_STANDARD 11 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
-target_compile_options(magcal_firmware_fit PRIVATE -ffp-contract=off
-  $<$<C_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wshadow -Wdouble-promotion>)
-target_link_libraries(magcal_firmware_fit PUBLIC m)
 
 magcal_add_test(firmware_mpu9250_test SOURCES mpu9250_test.cc sim_mpu9250.cc
                 LIBRARIES magcal_firmware_host LABELS firmware)

@@ -462,6 +462,66 @@ TEST(MagcalLog, FitWritesCalibrationNextToTheCsv) {
   EXPECT_EQ(calibration.field_units, "uT");
 }
 
+// --device-fit: the simulated device runs the firmware's own calibration (magcal_sim
+// links it); magcal_log starts and ends the run, reads the stored calibration back and
+// compares it with its own fit of the same samples.
+TEST(MagcalLog, DeviceFitMatchesTheHostFitOfTheSameSamples) {
+  LogSession session;
+  constexpr int kSamples = 3000;
+  ASSERT_TRUE(session.start_device({"--rate", "2000", "--trajectory", "tumble",
+                                    "--samples", "100000", "--stay-open"}));
+  EXPECT_EQ(session.run_logger({"-o", session.dir / "out.csv", "--samples",
+                                std::to_string(kSamples), "--device-fit"}),
+            kExitOk)
+      << session.logger_stderr();
+  session.device().signal(SIGTERM);
+  session.wait_device();
+  const nlohmann::json device = session.summary()["device_fit"];
+  ASSERT_TRUE(device.is_object()) << session.summary().dump(2);
+  EXPECT_EQ(device["answered"], true);
+  EXPECT_EQ(device["status"], "ok");
+  EXPECT_EQ(device["stored"], true);
+  EXPECT_EQ(device["host_status"], "ok");
+  // The host fits exactly the samples the device fitted: those from its "run started"
+  // on, as many as its result counts (it was ahead by the lines in flight at the stop).
+  EXPECT_EQ(device["host_samples"], device["samples"]);
+  EXPECT_GT(device["host_samples"].get<int>(), kSamples / 2);
+  // Both fit the same samples: they differ by much less than either errs
+  // (tests/firmware/magfit_test.cc finds the two errors within a few percent of each
+  // other; the lines round b to 0.001 uT and W to 1e-6).
+  EXPECT_LT(device["heading_difference_deg"].get<double>(),
+            0.5 * device["host_predicted_heading_error_deg"].get<double>());
+  const std::string err = session.logger_stderr();
+  EXPECT_NE(err.find("device calibration stored in its flash and applied"),
+            std::string::npos)
+      << err;
+  EXPECT_NE(err.find("heading difference from magcal_log's fit of the same"),
+            std::string::npos)
+      << err;
+  // The CSV keeps the device's lines as comments and only samples logged before the
+  // stop.
+  EXPECT_EQ(session.logged().size(), static_cast<std::size_t>(kSamples));
+  const std::string csv = testing::read_file(session.dir / "out.csv");
+  EXPECT_NE(csv.find("# device: $CALR,stored,ok,"), std::string::npos);
+}
+
+TEST(MagcalLog, DeviceFitRefusedIsExitTwo) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "2000", "--trajectory", "yaw-only",
+                                    "--samples", "100000", "--stay-open"}));
+  EXPECT_EQ(session.run_logger(
+                {"-o", session.dir / "out.csv", "--samples", "2000", "--device-fit"}),
+            kExitFitRefused)
+      << session.logger_stderr();
+  session.device().signal(SIGTERM);
+  session.wait_device();
+  const nlohmann::json device = session.summary()["device_fit"];
+  EXPECT_EQ(device["status"], "ill-conditioned") << device.dump(2);
+  EXPECT_NE(session.logger_stderr().find("the device refused its calibration"),
+            std::string::npos)
+      << session.logger_stderr();
+}
+
 // Runs magcal_log with args (no device needed: these fail before the port is opened).
 int RunLogger(const ScratchDir& dir, std::vector<std::string> args, std::string* err) {
   args.insert(args.begin(), MAGCAL_LOG_BIN);

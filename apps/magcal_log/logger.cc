@@ -269,8 +269,12 @@ BadReason reason_for(magcal_line_kind kind) {
 
 class Session {
  public:
-  Session(const LoggerOptions& options, CsvWriter* csv, Monitor* monitor)
-      : options_(options), csv_(csv), monitor_(monitor), start_(Clock::now()) {}
+  Session(const LoggerOptions& options, int port_fd, CsvWriter* csv, Monitor* monitor)
+      : options_(options),
+        port_fd_(port_fd),
+        csv_(csv),
+        monitor_(monitor),
+        start_(Clock::now()) {}
 
   // Handles one line; sets stop_ when --samples is reached.
   void on_line(std::string_view line, bool too_long, double time_s) {
@@ -282,6 +286,18 @@ class Session {
                  : magcal_protocol_parse(line.data(), line.size(), &sample);
     switch (kind) {
       case MAGCAL_LINE_SAMPLE:
+        // After the stop, while awaiting the device's calibration: not part of the log,
+        // but of what the device fitted.
+        if (!recording_) {
+          device_tail_.emplace_back(sample.x, sample.y, sample.z);
+          return;
+        }
+        if (options_.device_fit && !start_sent_) {
+          // The sensor streams, so the device can start its run now.
+          start_sent_ = true;
+          std::string error;
+          if (!send_command(port_fd_, 's', &error)) post(error);
+        }
         if (sample.has_seq) {
           const std::uint32_t missing = sequence_.observe(sample.seq);
           if (missing > 0 && options_.verbose) {
@@ -305,6 +321,7 @@ class Session {
         const std::string shown = excerpt(text, MAGCAL_PROTOCOL_MAX_LINE);
         csv_->write_comment("device: " + shown.substr(shown.find('#') + 1));
         post("device: " + shown);
+        device_.on_message(text, counts_.samples);
         return;
       }
       case MAGCAL_LINE_CALIBRATION: {
@@ -314,6 +331,16 @@ class Session {
         while (!text.empty() && (text.back() == '\r')) text.remove_suffix(1);
         const std::string shown = excerpt(text, MAGCAL_PROTOCOL_MAX_LINE);
         csv_->write_comment("device: " + shown);
+        magcal_cal_line calibration{};
+        magcal_protocol_parse_calibration(line.data(), line.size(), &calibration);
+        device_.on_calibration_line(calibration);
+        if (calibration.type == MAGCAL_CAL_PROGRESS) {
+          // Shown in the status line, not as a line of its own each second.
+          counts_.device_samples = calibration.samples;
+          counts_.device_cells_covered = calibration.cells_covered;
+          counts_.device_cells = calibration.cells;
+          return;
+        }
         post("device: " + shown);
         return;
       }
@@ -374,12 +401,22 @@ class Session {
   }
   StopReason reason() const { return reason_; }
   LineCounts& counts() { return counts_; }
+  const DeviceFitTracker& device() const { return device_; }
+  std::vector<Eigen::Vector3f>& device_tail() { return device_tail_; }
+  // After the stop, --device-fit reads on for the device's answers: lines are handled
+  // again, samples no longer logged.
+  void await_device() {
+    recording_ = false;
+    stop_ = false;
+  }
+  void end_await() { stop_ = true; }
 
  private:
   void report(std::string text) { messages_.push_back(std::move(text)); }
   void post(std::string text) { messages_.push_back(std::move(text)); }
 
   const LoggerOptions& options_;
+  int port_fd_;
   CsvWriter* csv_;
   Monitor* monitor_;
   Clock::time_point start_;
@@ -389,19 +426,47 @@ class Session {
   std::vector<std::string> messages_;
   bool stop_ = false;
   StopReason reason_ = StopReason::kHangUp;
+  bool recording_ = true;
+  bool start_sent_ = false;
+  DeviceFitTracker device_;
+  std::vector<Eigen::Vector3f> device_tail_;
 };
+
+// --device-fit after a stop we chose (not a hang-up or an error): the bytes left unread
+// at the stop, then the device's answers (await_device_answers). False when the device
+// hung up meanwhile.
+bool device_phase(int port_fd, const LoggerOptions& options, LineSplitter* splitter,
+                  const std::string& unread, Session* session,
+                  const std::function<bool()>& read_available, LoggerResult* result) {
+  const StopReason stopped = session->reason();
+  if (stopped != StopReason::kSamples && stopped != StopReason::kDuration &&
+      stopped != StopReason::kCoverage && stopped != StopReason::kSignal) {
+    return true;
+  }
+  session->await_device();
+  splitter->feed(unread.data(), unread.size(), [&](std::string_view line, bool too_long) {
+    session->on_line(line, too_long, session->elapsed());
+  });
+  result->device_end_sample = session->counts().samples;
+  const bool alive = await_device_answers(
+      port_fd, options, read_available, [session] { session->publish(); },
+      session->device(), result);
+  session->end_await();
+  return alive;
+}
 
 }  // namespace
 
 LoggerResult run_logger(int port_fd, int wake_fd,
                         const volatile std::sig_atomic_t* signal_received,
                         const LoggerOptions& options, CsvWriter* csv, Monitor* monitor) {
-  Session session(options, csv, monitor);
+  Session session(options, port_fd, csv, monitor);
   LineSplitter splitter;
   LoggerResult result;
   std::vector<char> buffer(1 << 16);
   bool port_done = false;  // EOF, EIO or hang-up: nothing more will come
 
+  std::string unread;  // bytes after the line that reached --samples
   // Reads what the port holds now and processes every complete line. Returns false
   // when the port is finished.
   auto read_available = [&]() {
@@ -410,14 +475,18 @@ LoggerResult run_logger(int port_fd, int wake_fd,
       if (n > 0) {
         session.counts().bytes += n;
         const double time_s = session.elapsed();
-        splitter.feed(
+        const std::size_t used = splitter.feed(
             buffer.data(), static_cast<std::size_t>(n),
             [&](std::string_view line, bool too_long) {
               session.on_line(line, too_long, time_s);
             },
             session.stop_flag());
         session.publish();
-        if (session.stop()) return true;  // --samples: the rest is not wanted
+        if (session.stop()) {
+          // --samples: the rest is not logged (--device-fit reads it for the device).
+          unread.assign(buffer.data() + used, static_cast<std::size_t>(n) - used);
+          return true;
+        }
         if (static_cast<std::size_t>(n) < buffer.size()) return true;
         continue;
       }
@@ -483,6 +552,11 @@ LoggerResult run_logger(int port_fd, int wake_fd,
     }
     session.publish();
   }
+  if (options.device_fit && !port_done &&
+      !device_phase(port_fd, options, &splitter, unread, &session, read_available,
+                    &result)) {
+    port_done = true;
+  }
   if (port_done) {
     // The device went away in the middle of a line. (A stop we chose, a signal or a
     // limit, cuts no line on the wire: an unfinished one then is simply not logged.)
@@ -496,6 +570,8 @@ LoggerResult run_logger(int port_fd, int wake_fd,
   }
   result.counts = session.counts();
   result.elapsed_s = session.elapsed();
+  result.device = session.device();
+  result.device_tail = std::move(session.device_tail());
   return result;
 }
 

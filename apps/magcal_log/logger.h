@@ -6,6 +6,7 @@
 #ifndef MAGCAL_APPS_MAGCAL_LOG_LOGGER_H_
 #define MAGCAL_APPS_MAGCAL_LOG_LOGGER_H_
 
+#include <Eigen/Core>
 #include <array>
 #include <csignal>
 #include <cstddef>
@@ -14,7 +15,9 @@
 #include <functional>
 #include <string>
 #include <string_view>
+#include <vector>
 
+#include "device_fit.h"
 #include "magcal/protocol.h"
 
 namespace magcal::logger {
@@ -90,6 +93,11 @@ struct LineCounts {
   std::int64_t seq_gaps = 0;      // gaps in the framed sequence
   std::int64_t seq_restarts = 0;  // backward or repeated sequence numbers
   std::int64_t bytes = 0;         // bytes received
+  // The device's latest on-device calibration progress ($CALP, --device-fit): samples
+  // it fitted and coverage cells covered of all; device_samples -1 before the first.
+  std::int64_t device_samples = -1;
+  std::int64_t device_cells_covered = 0;
+  std::int64_t device_cells = 0;
 
   std::int64_t bad_total() const;
   // "garbage 2, bad checksum 1" (reasons with a non-zero count), or "none".
@@ -143,6 +151,11 @@ struct LoggerOptions {
   double flush_period_s = 0.5;   // at most this long between flushes (issue: <= 1 s)
   // Poll timeout, seconds: how late a --duration stop or a flush can be. 0.1 s.
   double poll_period_s = 0.1;
+  // --device-fit: send 's' with the first sample, and at the stop 'e', then 'g', each
+  // answer awaited at most device_timeout_s. 20 s: the LPC1768 fits in about a second,
+  // so this only bounds the wait for a device that never answers (protocol 1).
+  bool device_fit = false;
+  double device_timeout_s = 20.0;
 };
 
 enum class StopReason {
@@ -161,6 +174,14 @@ struct LoggerResult {
   std::string message;  // e.g. "read error: ..." or "device hung up (EOF)"
   LineCounts counts;
   double elapsed_s = 0.0;
+  // --device-fit: what the device said, the samples logged when 'e' was sent (-1: not
+  // sent), and why its answers are missing ("" when it answered).
+  DeviceFitTracker device;
+  std::int64_t device_end_sample = -1;
+  std::string device_message;
+  // The samples received after the stop while awaiting the device (not logged): the
+  // device was ahead by the lines in flight, and fitted those too.
+  std::vector<Eigen::Vector3f> device_tail;
 };
 
 // Reads `port_fd` (non-blocking) until a stop condition, writing samples to `csv` and
@@ -171,6 +192,17 @@ struct LoggerResult {
 LoggerResult run_logger(int port_fd, int wake_fd,
                         const volatile std::sig_atomic_t* signal_received,
                         const LoggerOptions& options, CsvWriter* csv, Monitor* monitor);
+
+// --device-fit, after the stop: ends the device's run with 'e' and reads its result into
+// `device` (the session's tracker, fed by `read_available`, which reads what the port
+// holds and returns false when it is done), then reads the calibration it applies with
+// 'g', each answer awaited at most options.device_timeout_s; `publish` after each read.
+// Sets result->device_message when an answer is missing. Returns false when the device
+// hung up meanwhile. (device_fit.cc)
+bool await_device_answers(int port_fd, const LoggerOptions& options,
+                          const std::function<bool()>& read_available,
+                          const std::function<void()>& publish,
+                          const DeviceFitTracker& device, LoggerResult* result);
 
 // Printable excerpt of a line for messages: control bytes as \xNN, at most `max` chars.
 std::string excerpt(std::string_view line, std::size_t max = 60);

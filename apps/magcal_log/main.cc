@@ -14,8 +14,9 @@
 //   5  an output (the CSV, cal.json, the summary) exists without --force, or could not
 //      be created or written (the message says which file); --web's port cannot be
 //      bound
-//   2  --fit was asked for and the fit was refused (the CSV is complete); before 4,
-//      since a script asking for --fit must learn that it has no calibration
+//   2  --fit was asked for and the fit was refused, or --device-fit and the device
+//      refused its fit or did not answer (the CSV is complete); before 4, since a
+//      script asking for a fit must learn that it has no calibration
 //   4  the device hung up (EOF, EIO: unplugged?) or a read failed; every complete line
 //      received before that is in the CSV
 //   1  no sample was received (wrong port or baud rate?)
@@ -77,6 +78,7 @@ struct Flags {
   std::string summary_json;
   int web_port = -1;  // --web; -1 when not given
   std::string web_bind = "127.0.0.1";
+  bool device_fit = false;
 };
 
 // What the flags give the fit: the options and the --field units ("" when none).
@@ -115,6 +117,10 @@ void add_flags(CLI::App* app, Flags* flags) {
       ->capture_default_str();
   app->add_option("--summary-json", flags->summary_json,
                   "Also write the final counts as JSON to this file");
+  app->add_flag("--device-fit", flags->device_fit,
+                "Run the device's own calibration (protocol 2: 's' once samples arrive, "
+                "'e' at the stop), show its progress, read its calibration back ('g') "
+                "and compare it with this program's fit of the same samples");
   app->add_option("--web", flags->web_port,
                   "Serve a live view on http://127.0.0.1:PORT/ (0: any free port), with "
                   "a button that saves the calibration where --fit-output would");
@@ -354,6 +360,7 @@ std::optional<int> record(const Flags& flags, const FitConfig& fit,
   logger_options.max_samples = flags.samples;
   logger_options.duration_s = flags.duration_s;
   logger_options.verbose = flags.verbose;
+  logger_options.device_fit = flags.device_fit;
   session->logger =
       magcal::logger::run_logger(port->fd(), signals.read_fd(), signals.received_flag(),
                                  logger_options, csv, &monitor);
@@ -407,6 +414,15 @@ int finish(const Flags& flags, const FitConfig& fit, CalibrationOutput* calibrat
     } else {
       magcal_apps::print_message(error);
       if (may_override) exit_code = kExitOutput;
+    }
+  }
+  if (flags.device_fit) {
+    // Compared with a fit as the device makes it: the symmetric model, no field.
+    session->device = magcal::logger::compare_with_host(
+        session->logger.device, raw, session->logger.device_tail, magcal::FitOptions());
+    const bool accepted = magcal::logger::print_device_fit(*session);
+    if (!accepted && (exit_code == kExitOk || exit_code == kExitHangUp)) {
+      exit_code = kExitFitRefused;  // no calibration from the device, as with --fit
     }
   }
   if (!flags.summary_json.empty()) {

@@ -28,6 +28,11 @@ StatusWords status_words(const LiveFigures& figures) {
       words.fit = std::string("fit: ") + to_string(fit.status);
     }
   }
+  if (c.device_samples >= 0 && c.device_cells > 0) {
+    words.device =
+        format("device %lld samples %lld %%", static_cast<long long>(c.device_samples),
+               static_cast<long long>(100 * c.device_cells_covered / c.device_cells));
+  }
   if (figures.coverage_percent < kCoverageGoalPercent) words.hint = figures.coverage_hint;
   return words;
 }
@@ -35,7 +40,7 @@ StatusWords status_words(const LiveFigures& figures) {
 std::string StatusWords::line() const {
   std::string text;
   for (const std::string* word :
-       {&samples, &rate, &lost, &bad, &coverage, &rms, &heading, &fit}) {
+       {&samples, &rate, &lost, &bad, &coverage, &rms, &heading, &fit, &device}) {
     if (word->empty()) continue;
     if (!text.empty()) text += "  ";
     text += *word;

@@ -37,6 +37,7 @@ struct StatusWords {
   std::string rms;       // "rms 0.31 uT": the live fit's residual
   std::string heading;   // "heading 0.07 deg": its predicted heading error
   std::string fit;       // "fit: ill-conditioned": a live fit without figures
+  std::string device;    // "device 1500 samples 83 %": its on-device run (--device-fit)
   std::string hint;      // "rotate about the X axis": below the goal only
 
   // The terminal's status line: the words in the order above, two spaces apart, the

@@ -6,6 +6,7 @@
 #include <optional>
 #include <string>
 
+#include "device_fit.h"
 #include "logger.h"
 #include "magcal/coverage.h"
 #include "magcal/fit.h"
@@ -19,7 +20,15 @@ struct SessionResult {
   int signal_number = 0;  // the stop signal, 0 when none
   Coverage coverage;      // of every sample, about the fit's centre when it was accepted
   std::optional<FitSummary> fit;  // with --fit and at least one sample
+  // With --device-fit: the device's calibration against magcal_log's fit of the same
+  // samples.
+  std::optional<DeviceComparison> device;
 };
+
+// The --device-fit lines on stderr: the device's verdict, where its calibration is, and
+// the heading difference from magcal_log's fit of the same samples; or why there is none.
+// Returns true when the device has an accepted calibration.
+bool print_device_fit(const SessionResult& session);
 
 // Samples per second over the session; 0 for an empty one.
 double sample_rate_hz(const LoggerResult& result);
@@ -29,7 +38,7 @@ double sample_rate_hz(const LoggerResult& result);
 void print_summary(const SessionResult& session);
 
 // The --summary-json document: the counts, the stop, the coverage, the fit's status and
-// figures, and `exit_code`.
+// figures, the device's calibration and its comparison (--device-fit), and `exit_code`.
 nlohmann::json summary_json(const SessionResult& session, int exit_code);
 
 }  // namespace magcal::logger

@@ -339,8 +339,23 @@ std::string Reader::SuggestColumns(std::size_t field_count) const {
     if (!names || !names_other_quantity(candidate_names_[i])) free.push_back(i);
   }
   if (free.size() >= 3) {
-    const std::array<std::size_t, 3> last = {free[free.size() - 3], free[free.size() - 2],
-                                             free[free.size() - 1]};
+    std::array<std::size_t, 3> last = {free[free.size() - 3], free[free.size() - 2],
+                                       free[free.size() - 1]};
+    // Named x, y, z in another order ("z,y,x", as some phone apps log): in axis order.
+    if (names) {
+      auto letter = [this](std::size_t i) {
+        const std::string name = lower(trim(candidate_names_[i]));
+        return name.empty() ? '\0' : name.back();
+      };
+      std::array<std::size_t, 3> sorted = last;
+      std::sort(sorted.begin(), sorted.end(), [&letter](std::size_t a, std::size_t b) {
+        return letter(a) < letter(b);
+      });
+      if (letter(sorted[0]) == 'x' && letter(sorted[1]) == 'y' &&
+          letter(sorted[2]) == 'z') {
+        last = sorted;
+      }
+    }
     return "choose them with --columns (e.g. --columns " + column_numbers(last) + ")";
   }
   bool time = false;

@@ -223,6 +223,10 @@ TEST(ReaderLayoutTest, SuggestionsSkipColumnsNamedAsOtherQuantities) {
   EXPECT_EQ(r.status, Status::kBadColumns);
   EXPECT_THAT(r.message, Not(HasSubstr("e.g.")));
   EXPECT_THAT(r.message, HasSubstr("choose the magnetometer's columns with --columns"));
+  // Named x, y, z in another order: suggested in axis order.
+  r = Read("time,seconds_elapsed,z,y,x\n1,0.1,3,2,1\n", &s);
+  EXPECT_EQ(r.status, Status::kBadColumns);
+  EXPECT_THAT(r.message, HasSubstr("(e.g. --columns 5,4,3)"));
   // A header naming no sensor at all: quaternions and flags are left out too.
   r = Read("a,b,c,d,opt_qw,opt_qx,opt_qy,opt_qz,movement\n1,2,3,4,5,6,7,8,9\n", &s);
   EXPECT_EQ(r.status, Status::kBadColumns);

@@ -35,8 +35,8 @@ struct ReadOptions {
   // would fit the wrong sensor. Columns the header names as another sensor (acc_x,
   // gyr_x...) are never taken for the magnetometer, not even when named here. Without a
   // header (or under one that names no sensor), three columns whose magnitude about the
-  // origin stays at 1 or 9.81 (|a| = 1 g) are an accelerometer and are refused
-  // (kBadColumns) unless named here.
+  // origin stays at 1 g (1, 9.81 or 1000: g, m/s^2, mg) in directions all round are an
+  // accelerometer and are refused (kBadColumns) unless named here.
   std::vector<std::string> columns;
   // Accelerometer and gyroscope columns, as columns: three names or three 1-based
   // indices. Empty: detect them by name (acc_x, accel_x, ax, a_x, acc_x_mps2,
@@ -70,7 +70,8 @@ struct ReadOptions {
   // Largest accepted |value| in a magnetometer column, input units. 1e9: a 32-bit
   // ADC reads at most 2^31 counts but real magnetometers are 16 to 20 bit (< 1.1e6
   // counts), and 1e9 nT is 1 T, far beyond any magnetometer's range. A larger number
-  // (1e308, say) is corruption, and it would wreck the fit's conditioning.
+  // (1e308, say) is corruption, and it would wreck the fit's conditioning. Beyond it an
+  // accelerometer or gyroscope value is NaN.
   double max_abs_value = 1e9;
   // Keep at most this many samples, chosen to preserve coverage of the sphere rather
   // than the first N: with max_samples >= CoverageOptions().cells (100) every coverage

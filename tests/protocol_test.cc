@@ -410,12 +410,12 @@ TEST(ProtocolChecksum, IsXorOfTheBytes) {
 
 TEST(ProtocolNames, AreDistinctAndNeverNull) {
   std::set<std::string> names;
-  for (int kind = MAGCAL_LINE_SAMPLE; kind <= MAGCAL_LINE_CALIBRATION; ++kind) {
+  for (int kind = MAGCAL_LINE_SAMPLE; kind <= MAGCAL_LINE_INERTIAL; ++kind) {
     const char* name = magcal_line_kind_name(static_cast<magcal_line_kind>(kind));
     ASSERT_NE(name, nullptr);
     names.insert(name);
   }
-  EXPECT_EQ(names.size(), static_cast<size_t>(MAGCAL_LINE_CALIBRATION + 1));
+  EXPECT_EQ(names.size(), static_cast<size_t>(MAGCAL_LINE_INERTIAL + 1));
   EXPECT_STREQ(magcal_line_kind_name(MAGCAL_LINE_CALIBRATION), "calibration");
   EXPECT_STREQ(magcal_line_kind_name(MAGCAL_LINE_BAD_CHECKSUM), "bad checksum");
   EXPECT_STREQ(magcal_line_kind_name(static_cast<magcal_line_kind>(99)), "unknown");
@@ -590,8 +590,9 @@ TEST(ProtocolCalibration, EveryPrefixIsPartial) {
 }
 
 TEST(ProtocolCalibration, Version1LinesParseAsBefore) {
-  // What a protocol 1 device sends reads the same, and protocol 2 adds no sample form.
-  EXPECT_EQ(MAGCAL_PROTOCOL_VERSION, 2);
+  // What a protocol 1 device sends reads the same, and protocol 2 adds no sample form
+  // (protocol 3's $IMU: protocol_inertial_test.cc).
+  EXPECT_GE(MAGCAL_PROTOCOL_VERSION, 2);
   EXPECT_EQ(Kind(Frame("MAG,17,-12.34,5.60,-40.15")), MAGCAL_LINE_SAMPLE);
   EXPECT_EQ(Kind("-12.34,5.60,-40.15"), MAGCAL_LINE_SAMPLE);
   EXPECT_EQ(Kind("# magcal firmware: protocol 1"), MAGCAL_LINE_MESSAGE);

@@ -13,6 +13,10 @@
  *                                        on-device calibration: progress, result,
  *                                        offset and field, soft iron (protocol 2,
  *                                        magcal_cal_line below)
+ *   "$IMU,<seq>,<ax>,<ay>,<az>,<gx>,<gy>,<gz>*HH"
+ *                                        accelerometer (m/s^2) and gyroscope (rad/s)
+ *                                        of the $MAG line with the same seq, sent just
+ *                                        before it (protocol 3, magcal_inertial below)
  * Sample values are decimal numbers in the device's units (uT for our firmware): an
  * optional sign, digits with an optional fraction, an optional exponent ("1.5e2"), at
  * most MAGCAL_PROTOCOL_MAX_VALUE in magnitude. Plain lines may have spaces or tabs around
@@ -34,10 +38,11 @@ extern "C" {
 #define MAGCAL_PROTOCOL_MAX_LINE 120
 
 /* Protocol version. 1: samples and messages. 2: adds the on-device calibration lines
- * ($CAL...) and the commands that drive them (s start, x stop and fit, z clear, g get;
- * docs/protocol.md). Version 1 lines parse as before. Our firmware names its version in
- * its start-up message ("protocol 2"). */
-#define MAGCAL_PROTOCOL_VERSION 2
+ * ($CAL...) and the commands that drive them (s start, e end and fit, z clear, g get;
+ * docs/protocol.md). 3: adds the $IMU line, the accelerometer and gyroscope of a
+ * framed sample. Earlier versions' lines parse as before. Our firmware names its version
+ * in its start-up message ("protocol 3"). */
+#define MAGCAL_PROTOCOL_VERSION 3
 
 /* Largest accepted |value|, device units. 1e6 holds any real field in uT, mG, nT or
  * 16-bit counts, and keeps the formatter's integer hundredths inside int32 (1e8). */
@@ -59,8 +64,10 @@ typedef enum {
   MAGCAL_LINE_PARTIAL,      /* a proper prefix of a valid sample line: cut short on
                                the wire (a plain line cut inside its last value still
                                parses as a sample: only the framed form detects that) */
-  MAGCAL_LINE_CALIBRATION   /* "$CAL...": an on-device calibration line (protocol 2);
+  MAGCAL_LINE_CALIBRATION,  /* "$CAL...": an on-device calibration line (protocol 2);
                                magcal_protocol_parse_calibration() reads it */
+  MAGCAL_LINE_INERTIAL      /* "$IMU...": accelerometer and gyroscope (protocol 3);
+                               magcal_protocol_parse_inertial() reads it */
 } magcal_line_kind;
 
 typedef struct {
@@ -168,6 +175,37 @@ size_t magcal_protocol_format_number(char* buffer, size_t capacity, float value,
 /* The words, e.g. "ill-conditioned", "stored"; "unknown" outside the enums. */
 const char* magcal_cal_status_name(magcal_cal_status status);
 const char* magcal_cal_origin_name(magcal_cal_origin origin);
+
+/* ---- Accelerometer and gyroscope (protocol 3) -----------------------------------------
+ *
+ *   $IMU,<seq>,<ax>,<ay>,<az>,<gx>,<gy>,<gz>*HH
+ *
+ * The accelerometer (specific force, m/s^2, 3 decimals) and the gyroscope (rad/s, 4
+ * decimals) read with the magnetometer sample of the $MAG line that has the same seq,
+ * in the same axes as that sample, sent just before it. Units are fixed (SI), unlike
+ * $MAG's. |a| <= MAGCAL_PROTOCOL_MAX_ACCEL, |w| <= MAGCAL_PROTOCOL_MAX_GYRO per axis;
+ * beyond, or not finite, is a bad value. */
+#define MAGCAL_PROTOCOL_MAX_ACCEL 1000.0f /* m/s^2, about 100 g */
+#define MAGCAL_PROTOCOL_MAX_GYRO 100.0f   /* rad/s, about 5700 deg/s */
+/* Longest $IMU line formatted: "$IMU,4294967295," + 6 x "-1000.000" or "-100.0000" + 5
+ * commas + "*HH\r\n" = 80 bytes (plus one for the NUL). */
+#define MAGCAL_PROTOCOL_MAX_INERTIAL_FORMATTED 80
+
+typedef struct {
+  uint32_t seq;   /* the seq of the $MAG line it belongs to */
+  float accel[3]; /* m/s^2 */
+  float gyro[3];  /* rad/s */
+} magcal_inertial;
+
+/* As magcal_protocol_parse(), and for MAGCAL_LINE_INERTIAL fills *out (may be NULL). */
+magcal_line_kind magcal_protocol_parse_inertial(const char* line, size_t length,
+                                                magcal_inertial* out);
+
+/* Formats *inertial as its "$IMU...*HH\r\n" line; returns its length without the NUL,
+ * or 0 (buffer untouched) when it does not fit in capacity or a value is not finite or
+ * out of range. */
+size_t magcal_protocol_format_inertial(char* buffer, size_t capacity,
+                                       const magcal_inertial* inertial);
 
 /* A short name for a line kind, e.g. "bad checksum"; BAD_SYNTAX is "garbage".
  * Never NULL ("unknown" for a value outside the enum). */

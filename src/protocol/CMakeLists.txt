@@ -1,5 +1,5 @@
 # magcal_protocol (magcal::protocol): the serial line protocol, include/magcal/protocol.h
-# and protocol.c. C99, no heap, no C library call, so the one target serves both builds:
+# and its sources. C99, no heap, no C library call, so the one target serves both builds:
 #   - the library: src/CMakeLists.txt adds this directory and magcal links it PUBLIC;
 #   - the LPC1768 firmware, a separate cross-compiled project: firmware/CMakeLists.txt
 #     adds this directory with add_subdirectory(<this dir> <binary dir>).
@@ -7,7 +7,7 @@
 # including project sets what only it knows (position-independent code on the host,
 # -Werror in the firmware).
 include(GNUInstallDirs)
-add_library(magcal_protocol STATIC protocol.c calibration_lines.c)
+add_library(magcal_protocol STATIC protocol.c calibration_lines.c inertial_lines.c)
 add_library(magcal::protocol ALIAS magcal_protocol)
 get_filename_component(magcal_protocol_include "${CMAKE_CURRENT_SOURCE_DIR}/../../include"
                        ABSOLUTE)

@@ -129,7 +129,7 @@ magcal_number_result magcal_internal_parse_number(const char* s, size_t n, float
 
 /* True when s[0, n) is a prefix of some number (possibly empty), e.g. "", "-", "1.",
  * "1e", "1e-". */
-static int is_number_prefix(const char* s, size_t n) {
+int magcal_internal_is_number_prefix(const char* s, size_t n) {
   size_t i = 0;
   int digits = 0;
   if (i < n && (s[i] == '+' || s[i] == '-')) ++i;
@@ -172,7 +172,8 @@ static magcal_line_kind parse_triple(const char* s, const char* end, int allow_s
     if (allow_space) trim(&value_begin, &value_end);
     if (stop == end && field < 2) {
       /* The line ended before three fields: partial if it is a valid prefix. */
-      if (is_number_prefix(value_begin, (size_t)(value_end - value_begin))) {
+      if (magcal_internal_is_number_prefix(value_begin,
+                                           (size_t)(value_end - value_begin))) {
         return bad_value ? MAGCAL_LINE_BAD_VALUE : MAGCAL_LINE_PARTIAL;
       }
       return MAGCAL_LINE_BAD_SYNTAX;
@@ -181,8 +182,8 @@ static magcal_line_kind parse_triple(const char* s, const char* end, int allow_s
     result = magcal_internal_parse_number(value_begin, (size_t)(value_end - value_begin),
                                           &values[field]);
     if (result == NUMBER_SYNTAX) {
-      if (field == 2 &&
-          is_number_prefix(value_begin, (size_t)(value_end - value_begin))) {
+      if (field == 2 && magcal_internal_is_number_prefix(
+                            value_begin, (size_t)(value_end - value_begin))) {
         return MAGCAL_LINE_PARTIAL; /* e.g. "1,2,-" or "1,2,3e" */
       }
       return MAGCAL_LINE_BAD_SYNTAX;
@@ -245,7 +246,8 @@ static magcal_line_kind parse_framed(const char* s, const char* end,
   while (star < end && *star != '*') ++star;
   if (star == end) {
     return is_frame_body_prefix(body, end, 0) ||
-                   magcal_internal_is_calibration_prefix(body, end)
+                   magcal_internal_is_calibration_prefix(body, end) ||
+                   magcal_internal_is_inertial_prefix(body, end)
                ? MAGCAL_LINE_PARTIAL
                : MAGCAL_LINE_BAD_SYNTAX;
   }
@@ -255,7 +257,8 @@ static magcal_line_kind parse_framed(const char* s, const char* end,
     if ((p == end || hex_value(*p) >= 0) &&
         (is_frame_body_prefix(body, star, 1) ||
          magcal_internal_parse_calibration_body(body, star, NULL) ==
-             MAGCAL_LINE_CALIBRATION)) {
+             MAGCAL_LINE_CALIBRATION ||
+         magcal_internal_parse_inertial_body(body, star, NULL) == MAGCAL_LINE_INERTIAL)) {
       return MAGCAL_LINE_PARTIAL;
     }
     return MAGCAL_LINE_BAD_SYNTAX;
@@ -272,6 +275,9 @@ static magcal_line_kind parse_framed(const char* s, const char* end,
   }
   if (star - body >= 3 && body[0] == 'C' && body[1] == 'A' && body[2] == 'L') {
     return magcal_internal_parse_calibration_body(body, star, NULL);
+  }
+  if (star - body >= 3 && body[0] == 'I' && body[1] == 'M' && body[2] == 'U') {
+    return magcal_internal_parse_inertial_body(body, star, NULL);
   }
   if (star - body < 4 || body[0] != 'M' || body[1] != 'A' || body[2] != 'G' ||
       body[3] != ',') {
@@ -458,6 +464,8 @@ const char* magcal_line_kind_name(magcal_line_kind kind) {
       return "partial";
     case MAGCAL_LINE_CALIBRATION:
       return "calibration";
+    case MAGCAL_LINE_INERTIAL:
+      return "inertial";
   }
   return "unknown";
 }

@@ -1,5 +1,6 @@
-/* Shared by protocol.c (samples, messages) and calibration_lines.c (the $CAL lines of
- * protocol 2): number parsing and formatting, and the frame tail. Not installed. */
+/* Shared by protocol.c (samples, messages), calibration_lines.c (the $CAL lines of
+ * protocol 2) and inertial_lines.c (the $IMU line of protocol 3): number parsing and
+ * formatting, and the frame tail. Not installed. */
 #ifndef MAGCAL_SRC_PROTOCOL_PROTOCOL_INTERNAL_H_
 #define MAGCAL_SRC_PROTOCOL_PROTOCOL_INTERNAL_H_
 
@@ -10,6 +11,8 @@ typedef enum { NUMBER_OK, NUMBER_SYNTAX, NUMBER_BAD_VALUE } magcal_number_result
 /* A whole decimal number s[0, n) (protocol.h's grammar); NUMBER_BAD_VALUE for nan, inf
  * and magnitudes above MAGCAL_PROTOCOL_MAX_VALUE. */
 magcal_number_result magcal_internal_parse_number(const char* s, size_t n, float* out);
+/* True when s[0, n) is a prefix of some number (possibly empty), e.g. "", "-", "1.". */
+int magcal_internal_is_number_prefix(const char* s, size_t n);
 /* The decimal uint32 [s, end) (1 to 10 digits); 0 when it is not one. */
 int magcal_internal_parse_u32(const char* s, const char* end, uint32_t* value);
 /* Writes value with `decimals` (0..6) decimals, rounded half away from zero, at p;
@@ -28,5 +31,12 @@ magcal_line_kind magcal_internal_parse_calibration_body(const char* body, const 
                                                         magcal_cal_line* out);
 /* True when [body, end) could begin a $CAL frame body (for partial lines). */
 int magcal_internal_is_calibration_prefix(const char* body, const char* end);
+
+/* An $IMU frame body [body, end) (after '$', before '*', checksum verified): INERTIAL
+ * (with *out filled when not NULL), BAD_SYNTAX or BAD_VALUE. (inertial_lines.c) */
+magcal_line_kind magcal_internal_parse_inertial_body(const char* body, const char* end,
+                                                     magcal_inertial* out);
+/* True when [body, end) could begin an $IMU frame body (for partial lines). */
+int magcal_internal_is_inertial_prefix(const char* body, const char* end);
 
 #endif /* MAGCAL_SRC_PROTOCOL_PROTOCOL_INTERNAL_H_ */

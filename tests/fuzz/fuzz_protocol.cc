@@ -7,7 +7,9 @@
 // |value| < 65536 (where two decimals round-trip through a float, protocol.h) the same
 // text when formatted again. A calibration line (protocol 2) must read back the same from
 // magcal_protocol_parse_calibration(), hold finite in-range values, and format to a line
-// that parses again to the same type.
+// that parses again to the same type. An inertial line (protocol 3) must read back the
+// same from magcal_protocol_parse_inertial(), hold finite values within its limits, and
+// format to a line that parses to the same seq and, formatted again, the same text.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -48,6 +50,26 @@ void check_line(const char* data, std::size_t size) {
             MAGCAL_LINE_CALIBRATION);
       check(again.type == calibration.type);
     }
+    return;
+  }
+  magcal_inertial inertial{};
+  check(magcal_protocol_parse_inertial(copy.get(), size, &inertial) == kind);
+  if (kind == MAGCAL_LINE_INERTIAL) {
+    for (int i = 0; i < 3; ++i) {
+      check(std::isfinite(inertial.accel[i]) &&
+            std::fabs(inertial.accel[i]) <= MAGCAL_PROTOCOL_MAX_ACCEL);
+      check(std::isfinite(inertial.gyro[i]) &&
+            std::fabs(inertial.gyro[i]) <= MAGCAL_PROTOCOL_MAX_GYRO);
+    }
+    char text[MAGCAL_PROTOCOL_MAX_INERTIAL_FORMATTED + 1];
+    const std::size_t n = magcal_protocol_format_inertial(text, sizeof text, &inertial);
+    check(n > 2 && n <= MAGCAL_PROTOCOL_MAX_INERTIAL_FORMATTED);
+    magcal_inertial again{};
+    check(magcal_protocol_parse_inertial(text, n - 2, &again) == MAGCAL_LINE_INERTIAL);
+    check(again.seq == inertial.seq);
+    char twice[MAGCAL_PROTOCOL_MAX_INERTIAL_FORMATTED + 1];
+    check(magcal_protocol_format_inertial(twice, sizeof twice, &again) == n &&
+          std::memcmp(text, twice, n) == 0);
     return;
   }
   if (kind != MAGCAL_LINE_SAMPLE) return;

@@ -11,6 +11,7 @@ const StreamerSettings kDefaultStreamerSettings = {
     1000,                              /* retry_period_ms */
     1,                                 /* framed */
     0,                                 /* calibrated */
+    1,                                 /* inertial */
     {MPU9250_ADDRESS_AD0_LOW, 100, 1}, /* sensor: kDefaultMpu9250Settings */
 };
 
@@ -61,6 +62,11 @@ static size_t take_pending(Streamer* streamer, char* line, size_t capacity) {
 static const FirmwareCalibration* active_calibration(const Streamer* streamer) {
   return streamer->calrun != NULL ? calrun_active(streamer->calrun)
                                   : streamer->calibration;
+}
+
+/* $IMU lines go with framed $MAG lines only: they pair by seq. */
+static int sends_inertial(const Streamer* streamer) {
+  return streamer->settings.framed && streamer->settings.inertial;
 }
 
 static int calibrating(const Streamer* streamer) {
@@ -161,6 +167,7 @@ static void report_started(Streamer* streamer) {
   text_append_u32(&text, 1000u / streamer->settings.sample_period_ms);
   text_append(&text, " Hz, ");
   text_append(&text, streamer->settings.framed ? "framed" : "plain");
+  text_append(&text, sends_inertial(streamer) ? " + imu" : "");
   text_append(&text, streamer->settings.calibrated ? ", calibrated uT" : ", raw uT");
   text_append(&text, "; protocol ");
   text_append_u32(&text, MAGCAL_PROTOCOL_VERSION);
@@ -208,6 +215,27 @@ static void declare_stopped(Streamer* streamer, uint32_t now_ms, const char* why
   message_end(streamer, &text);
 }
 
+/* The $IMU line of the sample about to be sent as `seq`, in the AK8963's axes (X = accel
+ * Y, Y = accel X, Z = -accel Z, mpu9250.h), into `line`; 0 when the read or the format
+ * fails (the sample then goes out without it). */
+static size_t format_inertial(Streamer* streamer, uint32_t seq, char* line,
+                              size_t capacity) {
+  Mpu9250Inertial reading;
+  magcal_inertial inertial;
+  if (mpu9250_read_inertial(&streamer->device, streamer->bus, &reading) != MPU9250_OK) {
+    ++streamer->counters.read_failures;
+    return 0;
+  }
+  inertial.seq = seq;
+  inertial.accel[0] = reading.accel_mps2[1];
+  inertial.accel[1] = reading.accel_mps2[0];
+  inertial.accel[2] = -reading.accel_mps2[2];
+  inertial.gyro[0] = reading.gyro_radps[1];
+  inertial.gyro[1] = reading.gyro_radps[0];
+  inertial.gyro[2] = -reading.gyro_radps[2];
+  return magcal_protocol_format_inertial(line, capacity, &inertial);
+}
+
 static size_t format_sample(Streamer* streamer, const float field_uT[3], char* line,
                             size_t capacity) {
   float out[3] = {field_uT[0], field_uT[1], field_uT[2]};
@@ -230,8 +258,21 @@ static size_t format_sample(Streamer* streamer, const float field_uT[3], char* l
     ++streamer->counters.not_formatted;
     return 0;
   }
-  ++streamer->seq;
   ++streamer->counters.samples;
+  if (sends_inertial(streamer) && length < sizeof streamer->held) {
+    /* The $IMU line first, its $MAG line held for the next step. */
+    const size_t inertial_length =
+        format_inertial(streamer, streamer->seq, streamer->held, sizeof streamer->held);
+    if (inertial_length > 0 && inertial_length < capacity) {
+      char swap[STREAMER_LINE_CAPACITY];
+      memcpy(swap, line, length + 1);
+      memcpy(line, streamer->held, inertial_length + 1);
+      memcpy(streamer->held, swap, length + 1);
+      streamer->held_length = length;
+      length = inertial_length;
+    }
+  }
+  ++streamer->seq;
   return length;
 }
 
@@ -299,6 +340,14 @@ static size_t sample(Streamer* streamer, uint32_t now_ms, char* line, size_t cap
 }
 
 size_t streamer_step(Streamer* streamer, uint32_t now_ms, char* line, size_t capacity) {
+  if (streamer->held_length > 0) {
+    /* The $MAG line of the $IMU line just sent: nothing may come between them. */
+    const size_t length = streamer->held_length;
+    streamer->held_length = 0;
+    if (length + 1 > capacity) return 0;
+    memcpy(line, streamer->held, length + 1);
+    return length;
+  }
   if (calibrating(streamer)) {
     CalrunSink sink = {queue_line, streamer};
     calrun_poll(streamer->calrun, now_ms, &sink);
@@ -317,6 +366,7 @@ static void report_status(Streamer* streamer) {
   Text text = message_begin(streamer, "# status: ");
   text_append(&text, streamer->running ? "streaming" : "sensor down");
   text_append(&text, streamer->settings.framed ? ", framed" : ", plain");
+  text_append(&text, sends_inertial(streamer) ? " + imu" : "");
   text_append(&text, streamer->settings.calibrated ? ", calibrated" : ", raw");
   text_append(&text, "; samples ");
   text_append_u32(&text, counters->samples);
@@ -402,6 +452,15 @@ void streamer_command(Streamer* streamer, char command) {
                                          ? "# framed lines: $MAG,seq,x,y,z*HH"
                                          : "# plain lines: x,y,z");
       break;
+    case 'i':
+      streamer->settings.inertial = !streamer->settings.inertial;
+      text = message_begin(streamer,
+                           !streamer->settings.inertial ? "# imu lines off: $MAG only"
+                           : streamer->settings.framed
+                               ? "# imu lines on: $IMU,seq,ax,ay,az,gx,gy,gz*HH "
+                                 "before each $MAG"
+                               : "# imu lines on with framed lines ('f')");
+      break;
     case 'r':
       streamer->running = 0;
       streamer->next_attempt_ms = streamer->last_poll_ms;
@@ -415,13 +474,13 @@ void streamer_command(Streamer* streamer, char command) {
     case ' ':
       return;
     default:
-      text =
-          message_begin(streamer, streamer->calrun != NULL
-                                      ? "# unknown command; c calibrate, f framed/plain, "
-                                        "r restart, ? status, s/e calibration run, "
-                                        "z clear, g get"
-                                      : "# unknown command; c calibrate, f framed/plain, "
-                                        "r restart, ? status");
+      text = message_begin(streamer,
+                           streamer->calrun != NULL
+                               ? "# unknown command; c calibrate, f framed/plain, "
+                                 "i imu, r restart, ? status, s/e calibration run, "
+                                 "z clear, g get"
+                               : "# unknown command; c calibrate, f framed/plain, "
+                                 "i imu, r restart, ? status");
       break;
   }
   message_end(streamer, &text);

@@ -7,15 +7,18 @@
  * streamer_led(). No heap; one Streamer holds all state.
  *
  * Output lines follow include/magcal/protocol.h: samples as "x,y,z" or
- * "$MAG,seq,x,y,z*HH" in uT with two decimals, device messages as "# ...". Errors:
+ * "$MAG,seq,x,y,z*HH" in uT with two decimals, device messages as "# ...". With framed
+ * lines and `inertial` on, each $MAG line follows an "$IMU,seq,ax,ay,az,gx,gy,gz*HH" line
+ * of the same seq: the accelerometer (m/s^2) and gyroscope (rad/s) read with that sample,
+ * in the AK8963's axes as the magnetometer (protocol 3). Errors:
  * "# error: ..." naming the failed step and what to check, repeated every
  * retry_period_ms while the sensor does not come up.
  *
  * Commands (one character each): 'c' toggles calibrated output, 'f' toggles framed and
- * plain lines, 'r' restarts the sensor bring-up, '?' prints a status line. With an
- * on-device calibration attached (streamer_set_calrun, calrun.h): 's' starts a
- * calibration run, 'e' ends it and fits, 'z' clears the stored calibration, 'g' reports
- * the one that applies (protocol 2, include/magcal/protocol.h).
+ * plain lines, 'i' toggles the $IMU lines, 'r' restarts the sensor bring-up, '?' prints a
+ * status line. With an on-device calibration attached (streamer_set_calrun, calrun.h):
+ * 's' starts a calibration run, 'e' ends it and fits, 'z' clears the stored calibration,
+ * 'g' reports the one that applies (protocol 2, include/magcal/protocol.h).
  */
 #ifndef MAGCAL_FIRMWARE_STREAMER_H_
 #define MAGCAL_FIRMWARE_STREAMER_H_
@@ -53,6 +56,9 @@ typedef struct {
   int framed;
   /* 1: apply the calibration before formatting; 0: raw (ASA-adjusted) uT. */
   int calibrated;
+  /* 1: with framed lines, an $IMU line (accelerometer and gyroscope) before each $MAG;
+   * 0: $MAG only, as protocol 2. Plain lines never carry them. */
+  int inertial;
   Mpu9250Settings sensor;
 } StreamerSettings;
 
@@ -73,7 +79,7 @@ typedef struct {
   uint32_t samples;       /* sample lines produced */
   uint32_t overflows;     /* samples dropped for ST2.HOFL */
   uint32_t overruns;      /* samples the AK8963 skipped before we read (ST1.DOR) */
-  uint32_t read_failures; /* failed sample transfers */
+  uint32_t read_failures; /* failed sample transfers (magnetometer, accel + gyro) */
   uint32_t not_formatted; /* samples the line formatter refused */
   uint32_t attempts;      /* bring-up attempts */
   uint32_t recoveries;    /* bus recoveries (nine clocks + STOP) */
@@ -97,6 +103,9 @@ typedef struct {
   uint32_t next_overflow_report_ms;
   uint32_t seq; /* sequence number of the next framed line */
   StreamerCounters counters;
+  /* The $MAG line of a sample whose $IMU line went out first: the next line sent. */
+  char held[STREAMER_LINE_CAPACITY];
+  size_t held_length;
   /* Messages waiting to be sent, oldest first (a status report takes two). */
   char pending[STREAMER_PENDING_LINES][STREAMER_LINE_CAPACITY];
   size_t pending_length[STREAMER_PENDING_LINES];

@@ -28,6 +28,7 @@ Mpu9250Status mpu9250_init(Mpu9250* device, const I2cBus* bus,
                            const Mpu9250Settings* settings) {
   const uint8_t imu = settings->imu_address;
   I2cStatus status;
+  device->imu_address = imu;
   device->who_am_i = 0;
   device->wia = 0;
   device->cntl1 = 0;
@@ -61,6 +62,20 @@ Mpu9250Status mpu9250_init(Mpu9250* device, const I2cBus* bus,
   MPU9250_TRY(i2c_bus_write_register(bus, imu, MPU9250_REG_INT_PIN_CFG,
                                      MPU9250_INT_PIN_CFG_BYPASS_EN),
               MPU9250_IMU_NOT_RESPONDING);
+  {
+    /* The accelerometer and gyroscope: 100 Hz, low-pass filtered, +-4 g, +-500 deg/s. */
+    static const uint8_t kInertialSetup[][2] = {
+        {MPU9250_REG_SMPLRT_DIV, MPU9250_SMPLRT_DIV_100HZ},
+        {MPU9250_REG_CONFIG, MPU9250_CONFIG_DLPF_41HZ},
+        {MPU9250_REG_GYRO_CONFIG, MPU9250_GYRO_CONFIG_500DPS},
+        {MPU9250_REG_ACCEL_CONFIG, MPU9250_ACCEL_CONFIG_4G},
+        {MPU9250_REG_ACCEL_CONFIG2, MPU9250_ACCEL_CONFIG2_DLPF_45HZ}};
+    for (unsigned i = 0; i < sizeof kInertialSetup / sizeof kInertialSetup[0]; ++i) {
+      MPU9250_TRY(
+          i2c_bus_write_register(bus, imu, kInertialSetup[i][0], kInertialSetup[i][1]),
+          MPU9250_IMU_NOT_RESPONDING);
+    }
+  }
 
   MPU9250_TRY(
       i2c_bus_read_registers(bus, AK8963_ADDRESS, AK8963_REG_WIA, &device->wia, 1),
@@ -116,6 +131,36 @@ Mpu9250Status mpu9250_read_magnetometer(Mpu9250* device, const I2cBus* bus,
   const float uT_per_count = (sample->st2 & AK8963_ST2_BITM) ? AK8963_UT_PER_COUNT_16BIT
                                                              : AK8963_UT_PER_COUNT_14BIT;
   ak8963_scale(sample->counts, device->adjustment, uT_per_count, sample->field_uT);
+  return MPU9250_OK;
+}
+
+void mpu9250_scale_inertial(Mpu9250Inertial* inertial) {
+  const float mps2_per_count = MPU9250_STANDARD_GRAVITY / MPU9250_ACCEL_LSB_PER_G;
+  const float radps_per_count = 3.14159265358979f / 180.0f / MPU9250_GYRO_LSB_PER_DPS;
+  for (int axis = 0; axis < 3; ++axis) {
+    inertial->accel_mps2[axis] = (float)inertial->accel_counts[axis] * mps2_per_count;
+    inertial->gyro_radps[axis] = (float)inertial->gyro_counts[axis] * radps_per_count;
+  }
+}
+
+Mpu9250Status mpu9250_read_inertial(Mpu9250* device, const I2cBus* bus,
+                                    Mpu9250Inertial* inertial) {
+  uint8_t bytes[14];
+  const I2cStatus status = i2c_bus_read_registers(
+      bus, device->imu_address, MPU9250_REG_ACCEL_XOUT_H, bytes, sizeof bytes);
+  if (status != I2C_OK) {
+    device->bus_status = status;
+    return MPU9250_BUS_FAILED;
+  }
+  for (int axis = 0; axis < 3; ++axis) {
+    /* Big-endian, high byte first; bytes 6 and 7 are the temperature. */
+    inertial->accel_counts[axis] = (int16_t)(uint16_t)(((uint16_t)bytes[2 * axis] << 8) |
+                                                       (uint16_t)bytes[2 * axis + 1]);
+    inertial->gyro_counts[axis] =
+        (int16_t)(uint16_t)(((uint16_t)bytes[8 + 2 * axis] << 8) |
+                            (uint16_t)bytes[9 + 2 * axis]);
+  }
+  mpu9250_scale_inertial(inertial);
   return MPU9250_OK;
 }
 

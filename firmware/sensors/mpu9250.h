@@ -10,6 +10,12 @@
  *   3. PWR_MGMT_1 = 0x01 (CLKSEL = 1: PLL when ready, else the internal oscillator).
  *   4. USER_CTRL (0x6A) = 0x00 (I2C_MST_EN off: bypass only works with the master off).
  *   5. INT_PIN_CFG (0x37) = 0x02 (BYPASS_EN): the AK8963 now answers at 0x0C.
+ *   5a. The accelerometer and gyroscope: SMPLRT_DIV (0x19) = 9 (1 kHz / (1 + 9) = 100
+ * Hz), CONFIG (0x1A) = 0x03 (DLPF_CFG = 3: gyroscope bandwidth 41 Hz), GYRO_CONFIG (0x1B)
+ * = 0x08 (GYRO_FS_SEL = 1: +-500 deg/s, 65.5 LSB per deg/s), ACCEL_CONFIG (0x1C) = 0x08
+ * (ACCEL_FS_SEL = 1: +-4 g, 8192 LSB per g), ACCEL_CONFIG2 (0x1D) = 0x03 (A_DLPFCFG = 3:
+ * accelerometer bandwidth 44.8 Hz). Both filters are below the 50 Hz Nyquist rate of the
+ * 100 Hz samples.
  *   6. AK8963 WIA (0x00) must be 0x48.
  *   7. CNTL1 (0x0A) = 0x00 power-down, wait; = 0x0F fuse-ROM access, wait; read
  * ASAX..ASAZ (0x10..0x12); = 0x00 power-down, wait; = 0x16 (BIT = 1: 16-bit output, MODE
@@ -24,8 +30,14 @@
  * Scaling: H_adj = H * ((ASA - 128) / 256 + 1) counts, times 0.15 uT per count in 16-bit
  * mode (0.6 uT in 14-bit mode, reported by ST2.BITM = 0).
  *
- * Axes: the values are in the AK8963's own frame, which is not the accelerometer's:
- * AK8963 X = accel Y, AK8963 Y = accel X, AK8963 Z = -accel Z (docs/firmware.md).
+ * Per sample, the accelerometer and gyroscope (mpu9250_read_inertial): ACCEL_XOUT_H..
+ * GYRO_ZOUT_L (0x3B..0x48) in one burst, big-endian int16: accelerometer X, Y, Z, the
+ * temperature, gyroscope X, Y, Z. Scaled by the ranges above to m/s^2 (g = 9.80665) and
+ * rad/s, in the MPU-9250's accelerometer frame.
+ *
+ * Axes: the magnetometer values are in the AK8963's own frame, which is not the
+ * accelerometer's: AK8963 X = accel Y, AK8963 Y = accel X, AK8963 Z = -accel Z
+ * (docs/firmware.md).
  */
 #ifndef MAGCAL_FIRMWARE_MPU9250_H_
 #define MAGCAL_FIRMWARE_MPU9250_H_
@@ -51,6 +63,23 @@ extern "C" {
 #define MPU9250_REG_WHO_AM_I 0x75
 #define MPU9250_WHO_AM_I_MPU9250 0x71
 #define MPU9250_WHO_AM_I_MPU9255 0x73
+#define MPU9250_REG_SMPLRT_DIV 0x19
+#define MPU9250_SMPLRT_DIV_100HZ 9
+#define MPU9250_REG_CONFIG 0x1A
+#define MPU9250_CONFIG_DLPF_41HZ 0x03
+#define MPU9250_REG_GYRO_CONFIG 0x1B
+#define MPU9250_GYRO_CONFIG_500DPS 0x08
+#define MPU9250_REG_ACCEL_CONFIG 0x1C
+#define MPU9250_ACCEL_CONFIG_4G 0x08
+#define MPU9250_REG_ACCEL_CONFIG2 0x1D
+#define MPU9250_ACCEL_CONFIG2_DLPF_45HZ 0x03
+#define MPU9250_REG_ACCEL_XOUT_H 0x3B /* 14 bytes: accel X..Z, TEMP, gyro X..Z */
+
+/* The ranges set at bring-up: 8192 LSB per g at +-4 g, 65.5 LSB per deg/s at +-500
+ * deg/s (MPU-9250 product specification, tables 1 and 2). */
+#define MPU9250_ACCEL_LSB_PER_G 8192.0f
+#define MPU9250_GYRO_LSB_PER_DPS 65.5f
+#define MPU9250_STANDARD_GRAVITY 9.80665f
 
 /* AK8963 registers and values. */
 #define AK8963_ADDRESS 0x0C
@@ -98,6 +127,7 @@ typedef enum {
 } Mpu9250Status;
 
 typedef struct {
+  uint8_t imu_address;  /* the MPU-9250's 7-bit address (from the settings) */
   uint8_t who_am_i;     /* WHO_AM_I read at bring-up (0x71 or 0x73 when good) */
   uint8_t wia;          /* AK8963 WIA read at bring-up (0x48 when good) */
   uint8_t cntl1;        /* CNTL1 read back at the end of bring-up */
@@ -113,6 +143,13 @@ typedef struct {
   uint8_t st2;       /* ST2 as read */
 } Mpu9250Sample;
 
+typedef struct {
+  int16_t accel_counts[3]; /* ACCEL_XOUT..ZOUT as read, accelerometer frame */
+  int16_t gyro_counts[3];  /* GYRO_XOUT..ZOUT as read, accelerometer frame */
+  float accel_mps2[3];     /* specific force, m/s^2, accelerometer frame */
+  float gyro_radps[3];     /* angular rate, rad/s, accelerometer frame */
+} Mpu9250Inertial;
+
 /* Brings up the MPU-9250 and its AK8963 (sequence above). On failure returns which step
  * failed; device->who_am_i / wia / bus_status say why. Blocks for about
  * reset_delay_ms + 4 * mode_delay_ms plus the transfers. */
@@ -124,6 +161,16 @@ Mpu9250Status mpu9250_init(Mpu9250* device, const I2cBus* bus,
  * MPU9250_BUS_FAILED (device->bus_status says how). */
 Mpu9250Status mpu9250_read_magnetometer(Mpu9250* device, const I2cBus* bus,
                                         Mpu9250Sample* sample);
+
+/* Reads the accelerometer and gyroscope (one burst of 14 bytes from 0x3B). Returns
+ * MPU9250_OK and fills *inertial, or MPU9250_BUS_FAILED (device->bus_status says how).
+ * The registers always hold the latest 100 Hz sample: there is no data-ready to wait
+ * for. */
+Mpu9250Status mpu9250_read_inertial(Mpu9250* device, const I2cBus* bus,
+                                    Mpu9250Inertial* inertial);
+
+/* counts / 8192 g in m/s^2, and counts / 65.5 deg/s in rad/s, per axis. */
+void mpu9250_scale_inertial(Mpu9250Inertial* inertial);
 
 /* The datasheet's sensitivity adjustment factor (ASA - 128) / 256 + 1. */
 float ak8963_adjustment(uint8_t asa);

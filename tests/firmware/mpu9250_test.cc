@@ -40,6 +40,11 @@ TEST(Mpu9250Test, BringUpWritesTheExactRegisterSequence) {
       "W 68 6B 01",     // PWR_MGMT_1 = CLKSEL auto
       "W 68 6A 00",     // USER_CTRL: I2C master off
       "W 68 37 02",     // INT_PIN_CFG = BYPASS_EN
+      "W 68 19 09",     // SMPLRT_DIV: 1 kHz / 10 = 100 Hz
+      "W 68 1A 03",     // CONFIG: gyroscope low-pass 41 Hz
+      "W 68 1B 08",     // GYRO_CONFIG: +-500 deg/s
+      "W 68 1C 08",     // ACCEL_CONFIG: +-4 g
+      "W 68 1D 03",     // ACCEL_CONFIG2: accelerometer low-pass 44.8 Hz
       "R 0C 00 -> 48",  // AK8963 WIA
       "W 0C 0A 00",     // CNTL1 power-down
       "D 1",

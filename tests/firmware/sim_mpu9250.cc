@@ -51,6 +51,30 @@ std::array<std::int16_t, 3> SimMpu9250::expected_counts() const {
   return counts;
 }
 
+namespace {
+
+std::array<std::int16_t, 3> inertial_counts(const std::array<double, 3>& value,
+                                            double lsb_per_unit) {
+  std::array<std::int16_t, 3> counts{};
+  for (int axis = 0; axis < 3; ++axis) {
+    counts[axis] = static_cast<std::int16_t>(
+        std::clamp(std::round(value[axis] * lsb_per_unit), -32767.0, 32767.0));
+  }
+  return counts;
+}
+
+}  // namespace
+
+std::array<std::int16_t, 3> SimMpu9250::expected_accel_counts() const {
+  const int fs = (imu_registers_[0x1C] >> 3) & 0x03;
+  return inertial_counts(accel_mps2, (16384 >> fs) / 9.80665);
+}
+
+std::array<std::int16_t, 3> SimMpu9250::expected_gyro_counts() const {
+  const int fs = (imu_registers_[0x1B] >> 3) & 0x03;
+  return inertial_counts(gyro_radps, 131.0 / (1 << fs) * 180.0 / 3.14159265358979323846);
+}
+
 void SimMpu9250::measure() {
   ++measurements;
   if (protected_) {
@@ -117,6 +141,16 @@ void SimMpu9250::write_register(std::uint8_t address, std::uint8_t reg,
 std::uint8_t SimMpu9250::read_register(std::uint8_t address, std::uint8_t reg) {
   if (address == kImu) {
     if (reg == 0x75) return who_am_i;
+    if (reg >= 0x3B && reg <= 0x48) {
+      // Accelerometer X, Y, Z, the temperature (0 here), gyroscope X, Y, Z.
+      if (reg >= 0x41 && reg <= 0x42) return 0x00;
+      const bool accel = reg < 0x41;
+      const int axis = (reg - (accel ? 0x3B : 0x43)) / 2;
+      const auto counts = accel ? expected_accel_counts() : expected_gyro_counts();
+      const auto value = static_cast<std::uint16_t>(counts[axis]);
+      return static_cast<std::uint8_t>(
+          (reg - (accel ? 0x3B : 0x43)) % 2 == 0 ? value >> 8 : value & 0xFF);
+    }
     return reg < imu_registers_.size() ? imu_registers_[reg] : 0;
   }
   switch (reg) {
@@ -166,7 +200,12 @@ I2cStatus SimMpu9250::write_read_thunk(void* context, std::uint8_t address,
                                        const std::uint8_t* tx, std::size_t tx_length,
                                        std::uint8_t* rx, std::size_t rx_length) {
   auto* sim = static_cast<SimMpu9250*>(context);
-  const I2cStatus status = sim->check_transfer(address);
+  I2cStatus status = sim->check_transfer(address);
+  if (status == I2C_OK && address == kImu && tx_length == 1 && tx[0] == 0x3B &&
+      sim->failing_inertial_reads > 0) {
+    --sim->failing_inertial_reads;
+    status = I2C_TIMEOUT;
+  }
   std::string event = "R " + hex(address);
   for (std::size_t i = 0; i < tx_length; ++i) event += " " + hex(tx[i]);
   if (status != I2C_OK || tx_length != 1) {

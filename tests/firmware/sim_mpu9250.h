@@ -5,6 +5,10 @@
 //   MPU-9250 at 0x68: WHO_AM_I (0x75) reads who_am_i; PWR_MGMT_1 = 0x80 resets every
 //     register and the chip NACKs for reset_busy_ms; the AK8963 is reachable at 0x0C only
 //     while INT_PIN_CFG.BYPASS_EN is set and USER_CTRL.I2C_MST_EN is clear.
+//     ACCEL_XOUT_H..GYRO_ZOUT_L (0x3B..0x48) read accel_mps2 and gyro_radps (its own
+//     frame) as big-endian counts at the full scale that ACCEL_CONFIG (0x1C) and
+//     GYRO_CONFIG (0x1B) select: 16384 >> FS_SEL LSB per g, 131 / 2^FS_SEL LSB per
+//     deg/s, rounded, clamped to +-32767.
 //   AK8963 at 0x0C: WIA reads wia; ASAX..ASAZ read asa only in fuse-ROM mode (else 0);
 //     CNTL1 mode changes must pass through power-down and wait there (>= 1 sim ms; the
 //     datasheet asks 100 us), otherwise illegal_mode_change is set. In continuous mode 2
@@ -14,7 +18,9 @@
 //     mirrors CNTL1.BIT. Reading HXL..HZH or ST2 clears DRDY and DOR; reading a data
 //     register starts data protection (measurements are skipped) until ST2 is read.
 // Faults: imu_present / mag_present false -> NACK; stuck -> every transfer times out
-// until recover(); failing_transfers > 0 -> that many transfers time out. Time is
+// until recover(); failing_transfers > 0 -> that many transfers time out;
+// failing_inertial_reads > 0 -> that many reads of the accelerometer and gyroscope time
+// out. Time is
 // simulated: delay_ms and advance_ms() move it; transfers take none.
 #ifndef MAGCAL_TESTS_FIRMWARE_SIM_MPU9250_H_
 #define MAGCAL_TESTS_FIRMWARE_SIM_MPU9250_H_
@@ -45,10 +51,14 @@ class SimMpu9250 {
   std::uint8_t wia = 0x48;
   std::array<std::uint8_t, 3> asa = {176, 177, 165};     // typical fuse-ROM values
   std::array<double, 3> field_uT = {22.5, -8.25, 41.0};  // true field, AK8963 frame
-  std::uint32_t reset_busy_ms = 50;                      // NACK time after H_RESET
-  bool mag_frozen = false;                               // no more measurements
-  bool stuck = false;         // every transfer times out until recover()
-  int failing_transfers = 0;  // this many next transfers time out
+  // True specific force (m/s^2) and rate (rad/s), the accelerometer's frame.
+  std::array<double, 3> accel_mps2 = {0.35, -0.2, 9.78};
+  std::array<double, 3> gyro_radps = {0.012, -0.034, 0.5};
+  std::uint32_t reset_busy_ms = 50;  // NACK time after H_RESET
+  bool mag_frozen = false;           // no more measurements
+  bool stuck = false;                // every transfer times out until recover()
+  int failing_transfers = 0;         // this many next transfers time out
+  int failing_inertial_reads = 0;    // this many next reads of 0x3B.. at 0x68 time out
 
   // Observation.
   // One line per bus event: "W 68 6B 80" (write), "R 0C 03 -> 01 02" (read),
@@ -62,6 +72,10 @@ class SimMpu9250 {
 
   // The counts the AK8963 would report for `field_uT` with the current ASA and mode.
   std::array<std::int16_t, 3> expected_counts() const;
+  // The accelerometer's and the gyroscope's counts for accel_mps2 and gyro_radps at the
+  // full scales configured now (g = 9.80665).
+  std::array<std::int16_t, 3> expected_accel_counts() const;
+  std::array<std::int16_t, 3> expected_gyro_counts() const;
 
  private:
   static I2cStatus write_thunk(void* context, std::uint8_t address,

@@ -49,6 +49,12 @@ bool IsSample(const Line& line) {
   return Parse(line.text, &sample) == MAGCAL_LINE_SAMPLE;
 }
 
+// An $IMU line (protocol 3): the accelerometer and gyroscope of the next sample.
+bool IsInertial(const Line& line) {
+  magcal_sample sample;
+  return Parse(line.text, &sample) == MAGCAL_LINE_INERTIAL;
+}
+
 class Harness {
  public:
   explicit Harness(const StreamerSettings& settings = kDefaultStreamerSettings,
@@ -124,7 +130,7 @@ TEST(StreamerTest, AnnouncesTheSensorThenStreamsAt100Hz) {
   ASSERT_FALSE(lines.empty());
   EXPECT_EQ(lines.front().text,
             "# magcal firmware: MPU-9250 WHO_AM_I 0x71, AK8963 ASA 176 177 165; 100 Hz, "
-            "framed, raw uT; protocol 2\r\n");
+            "framed + imu, raw uT; protocol 3\r\n");
   std::vector<Line> steady;
   for (const Line& line : SampleLines(lines)) {
     if (line.t_ms >= 1000 && line.t_ms < 11000) steady.push_back(line);
@@ -445,6 +451,112 @@ TEST(StreamerTest, EveryLineFitsTheProtocolLimit) {
   EXPECT_EQ(missing.Run(10).size(), 1u);
 }
 
+// ---- The accelerometer and gyroscope (protocol 3: the $IMU line) ----------------------
+
+magcal_inertial ParseInertial(const std::string& text) {
+  std::string body = text;
+  while (!body.empty() && (body.back() == '\n' || body.back() == '\r')) body.pop_back();
+  magcal_inertial inertial{};
+  EXPECT_EQ(magcal_protocol_parse_inertial(body.data(), body.size(), &inertial),
+            MAGCAL_LINE_INERTIAL)
+      << text;
+  return inertial;
+}
+
+std::size_t CountInertial(const std::vector<Line>& lines) {
+  std::size_t count = 0;
+  for (const Line& line : lines) count += IsInertial(line) ? 1 : 0;
+  return count;
+}
+
+TEST(StreamerInertialTest, EachMagLineFollowsItsImuLineWithTheMeasuredValues) {
+  Harness h;
+  h.sim.accel_mps2 = {1.25, -0.75, 9.5};  // the accelerometer's frame
+  h.sim.gyro_radps = {0.0125, -0.25, 1.5};
+  const std::vector<Line> lines = h.Run(2000);
+  // What the device measures: whole counts at +-4 g and +-500 deg/s, scaled in double,
+  // then turned into the AK8963's axes: (y, x, -z).
+  const auto a = h.sim.expected_accel_counts();
+  const auto g = h.sim.expected_gyro_counts();
+  const double mps2 = 9.80665 / 8192.0, radps = 3.14159265358979323846 / 180.0 / 65.5;
+  const std::array<double, 3> accel = {a[1] * mps2, a[0] * mps2, -a[2] * mps2};
+  const std::array<double, 3> gyro = {g[1] * radps, g[0] * radps, -g[2] * radps};
+  // The sim's counts follow the ranges the driver configured: at any other range than
+  // +-4 g and +-500 deg/s these would be off by a factor of 2 or more.
+  EXPECT_NEAR(accel[2], -9.5, mps2);
+  EXPECT_NEAR(gyro[1], 0.0125, radps);
+  std::size_t pairs = 0;
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    if (!IsSample(lines[i])) continue;
+    ASSERT_GT(i, 0u);
+    ASSERT_TRUE(IsInertial(lines[i - 1])) << lines[i - 1].text << lines[i].text;
+    magcal_sample sample;
+    Parse(lines[i].text, &sample);
+    const magcal_inertial inertial = ParseInertial(lines[i - 1].text);
+    EXPECT_EQ(inertial.seq, sample.seq);
+    EXPECT_EQ(lines[i - 1].t_ms, lines[i].t_ms);  // sent together, nothing between
+    for (int axis = 0; axis < 3; ++axis) {
+      // 3 and 4 decimals: within half a unit of the last, plus float arithmetic.
+      EXPECT_NEAR(inertial.accel[axis], accel[axis], 0.5e-3 + 1e-5) << lines[i - 1].text;
+      EXPECT_NEAR(inertial.gyro[axis], gyro[axis], 0.5e-4 + 1e-6) << lines[i - 1].text;
+    }
+    ++pairs;
+  }
+  EXPECT_GT(pairs, 150u);
+  EXPECT_EQ(CountInertial(lines), pairs);
+}
+
+TEST(StreamerInertialTest, IToggleAndPlainLinesLeaveThemOut) {
+  Harness h;
+  ASSERT_FALSE(SampleLines(h.Run(300)).empty());
+  streamer_command(&h.streamer, 'i');
+  std::vector<Line> lines = h.Run(200);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.front().text, "# imu lines off: $MAG only\r\n");
+  EXPECT_GT(SampleLines(lines).size(), 15u);
+  EXPECT_EQ(CountInertial(lines), 0u);
+  streamer_command(&h.streamer, '?');
+  lines = h.Run(1);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_TRUE(StartsWith(lines[0].text, "# status: streaming, framed, raw;"))
+      << lines[0].text;
+
+  streamer_command(&h.streamer, 'i');
+  lines = h.Run(200);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_EQ(lines.front().text,
+            "# imu lines on: $IMU,seq,ax,ay,az,gx,gy,gz*HH before each $MAG\r\n");
+  EXPECT_EQ(CountInertial(lines), SampleLines(lines).size());
+  streamer_command(&h.streamer, '?');
+  lines = h.Run(1);
+  ASSERT_FALSE(lines.empty());
+  EXPECT_TRUE(StartsWith(lines[0].text, "# status: streaming, framed + imu, raw;"))
+      << lines[0].text;
+
+  streamer_command(&h.streamer, 'f');  // plain lines have no seq to pair with
+  lines = h.Run(200);
+  EXPECT_GT(SampleLines(lines).size(), 15u);
+  EXPECT_EQ(CountInertial(lines), 0u);
+}
+
+TEST(StreamerInertialTest, AFailedImuReadSendsTheSampleWithoutIt) {
+  Harness h;
+  ASSERT_FALSE(SampleLines(h.Run(300)).empty());
+  const std::uint32_t failures = h.streamer.counters.read_failures;
+  h.sim.failing_inertial_reads = 2;
+  const std::vector<Line> lines = h.Run(500);
+  EXPECT_EQ(h.streamer.counters.read_failures, failures + 2);
+  const std::vector<Line> samples = SampleLines(lines);
+  ASSERT_GT(samples.size(), 40u);
+  EXPECT_EQ(CountInertial(lines) + 2, samples.size());
+  // No sample lost, no restart: the sequence runs on.
+  magcal_sample first, last;
+  Parse(samples.front().text, &first);
+  Parse(samples.back().text, &last);
+  EXPECT_EQ(last.seq - first.seq + 1, samples.size());
+  EXPECT_TRUE(WithPrefix(lines, "# ").empty());
+}
+
 // ---- The on-device calibration (protocol 2: s, e, z, g and the $CAL lines) -----------
 
 // A streamer with the on-device calibration attached, on a simulated flash that outlives
@@ -469,12 +581,12 @@ class CalHarness : public Harness {
     return lines;
   }
 
-  // The messages and $CAL lines a command answers with (sample lines left out).
+  // The messages and $CAL lines a command answers with (sample and $IMU lines left out).
   std::vector<Line> Command(char command) {
     streamer_command(&streamer, command);
     std::vector<Line> answer;
     for (const Line& line : Run(1)) {
-      if (!IsSample(line)) answer.push_back(line);
+      if (!IsSample(line) && !IsInertial(line)) answer.push_back(line);
     }
     return answer;
   }

@@ -31,6 +31,8 @@ add_library(magcal
   saturation.cc
   printf_string.cc
   json.cc
+  save_calibration.cc
+  atomic_file.cc
   read.cc
   reader.cc
   reader_layout.cc

@@ -17,12 +17,19 @@
 //  - Recordings (magcal_log's CSV, magcal_sim's --record): written as the data arrives,
 //    straight into the target (create_recording()), so that what was recorded is on disk
 //    under its own name whatever happens to the program.
+// The atomic writer is the library's (src/atomic_file.h, which save_calibration() in
+// magcal/json.h uses too): this layer adds the apps' --force wording.
 #ifndef MAGCAL_APPS_COMMON_OUTPUT_FILE_H_
 #define MAGCAL_APPS_COMMON_OUTPUT_FILE_H_
 
 #include <cstdio>
+#include <memory>
 #include <string>
 #include <vector>
+
+namespace magcal::internal {
+class AtomicFile;
+}
 
 namespace magcal_apps {
 
@@ -53,16 +60,16 @@ void sync_folder_of(const std::string& path);
 // One output written whole: open(), write to stream(), finish(), publish().
 class AtomicFile {
  public:
-  AtomicFile() = default;
+  AtomicFile();
   // Removes the temporary file unless it was published.
   ~AtomicFile();
-  AtomicFile(const AtomicFile&) = delete;
-  AtomicFile& operator=(const AtomicFile&) = delete;
+  AtomicFile(AtomicFile&&) noexcept;
+  AtomicFile& operator=(AtomicFile&&) noexcept;
 
   // Creates the temporary "PATH.tmp.<pid>" beside `path`. False, with *error ("cannot
   // create 'PATH': reason"), when it cannot (a missing folder, no permission).
   bool open(const std::string& path, std::string* error);
-  std::FILE* stream() const { return file_; }
+  std::FILE* stream() const;
   // Flushes, syncs and closes the temporary. False, with *error ("cannot write 'PATH':
   // reason"), when anything written to stream() or the flush failed.
   bool finish(std::string* error);
@@ -75,9 +82,7 @@ class AtomicFile {
 
  private:
   std::string path_;
-  std::string temporary_;  // empty once published or removed
-  std::FILE* file_ = nullptr;
-  bool published_new_ = false;
+  std::unique_ptr<magcal::internal::AtomicFile> file_;
 };
 
 // One output of write_outputs(): `label` ("-o", "--plot"; may be empty) starts its

@@ -1,6 +1,6 @@
-// Calibration and fit summary as JSON. The format is versioned by a "format" key
-// ("magcal-calibration/1") and documented in docs/json_format.md. nlohmann-json stays
-// inside src/.
+// Calibration and fit summary as JSON, and files of it (load_calibration(),
+// save_calibration()). The format is versioned by a "format" key ("magcal-calibration/1")
+// and documented in docs/json_format.md. nlohmann-json stays inside src/.
 #ifndef MAGCAL_JSON_H_
 #define MAGCAL_JSON_H_
 
@@ -29,6 +29,27 @@ bool calibration_from_json(const std::string& text, Calibration* calibration,
                            std::string* error);
 bool load_calibration(const std::string& path, Calibration* calibration,
                       std::string* error);
+
+// What save_calibration() did.
+enum class SaveStatus {
+  kSaved,       // `path` holds the calibration
+  kExists,      // `path` exists (a dangling symlink too) and overwrite was false
+  kInProgress,  // `path` is a recording in progress (a file another program is writing
+                // under an flock(), as magcal_log writes its CSV): never replaced
+  kFailed,      // it could not be written: a missing folder, no permission, a full disk
+};
+
+// Writes to_json(calibration, summary, read_report, samples) to `path` the way magcal's
+// tools write their outputs: to a temporary file beside it ("PATH.tmp.<pid>"), synced,
+// then renamed onto it, so that a reader never sees half a file and on any failure
+// `path` is left as it was. An existing `path` is replaced only when `overwrite`, and a
+// recording in progress never. On anything but kSaved, *error (may be null) says why,
+// naming the path.
+SaveStatus save_calibration(const std::string& path, const Calibration& calibration,
+                            bool overwrite, std::string* error);
+SaveStatus save_calibration(const std::string& path, const Calibration& calibration,
+                            const FitSummary* summary, const ReadReport* read_report,
+                            const Samples* samples, bool overwrite, std::string* error);
 
 }  // namespace magcal
 

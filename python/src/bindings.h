@@ -38,10 +38,14 @@ void bind_simulate(py::module_& m);
 
 // os.fspath(path) as a string: a str or any os.PathLike.
 std::string path_string(py::handle path);
-// Writes `text` to `path`. Without `overwrite` an existing file is never touched
-// (FileExistsError); with it the text goes to a temporary file beside it that then
-// replaces it, so a failure leaves the old file whole. Raises OSError as open() does.
-void write_text_file(py::handle path, const std::string& text, bool overwrite);
+// magcal::save_calibration() (json.h) to os.fspath(path), the GIL released: written
+// atomically, an existing file replaced only with `overwrite`. Raises FileExistsError
+// when it exists without `overwrite`, OSError when it is a recording in progress or
+// cannot be written, each with the library's message.
+void save_calibration_file(py::handle path, const magcal::Calibration& calibration,
+                           const magcal::FitSummary* summary,
+                           const magcal::ReadReport* read_report,
+                           const magcal::Samples* samples, bool overwrite);
 // The C header of a fit's calibration, its comment stating the fit's figures; date_utc
 // defaults to now. Raises ValueError when a value does not fit in a float.
 std::string fit_c_header(const magcal::FitSummary& summary,

@@ -5,6 +5,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <cerrno>
 #include <optional>
 #include <string>
 #include <vector>
@@ -105,33 +106,33 @@ std::string path_string(py::handle path) {
   return py::module_::import("os").attr("fspath")(path).cast<std::string>();
 }
 
-void write_text_file(py::handle path, const std::string& text, bool overwrite) {
-  const py::module_ os = py::module_::import("os");
-  const py::object open = py::module_::import("io").attr("open");
+void save_calibration_file(py::handle path, const Calibration& calibration,
+                           const magcal::FitSummary* summary,
+                           const magcal::ReadReport* read_report,
+                           const magcal::Samples* samples, bool overwrite) {
   const std::string target = path_string(path);
-  auto write = [&](const std::string& where) {
-    py::object file = open(where, "x", py::arg("encoding") = "utf-8");
-    try {
-      file.attr("write")(text);
-    } catch (...) {
-      file.attr("close")();
-      throw;
-    }
-    file.attr("close")();
-  };
-  if (!overwrite) {
-    write(target);
-    return;
+  std::string error;
+  magcal::SaveStatus status;
+  {
+    py::gil_scoped_release release;
+    status = magcal::save_calibration(target, calibration, summary, read_report, samples,
+                                      overwrite, &error);
   }
-  const std::string staged =
-      target + ".tmp." + py::str(os.attr("getpid")()).cast<std::string>();
-  write(staged);
-  try {
-    os.attr("replace")(staged, target);
-  } catch (...) {
-    os.attr("remove")(staged);
-    throw;
+  switch (status) {
+    case magcal::SaveStatus::kSaved:
+      return;
+    case magcal::SaveStatus::kExists:
+      // FileExistsError(errno, message, filename), as open(path, "x") raises it.
+      PyErr_SetObject(PyExc_FileExistsError, py::make_tuple(EEXIST, error, target).ptr());
+      throw py::error_already_set();
+    case magcal::SaveStatus::kInProgress:
+      PyErr_SetObject(PyExc_OSError, py::make_tuple(EBUSY, error, target).ptr());
+      throw py::error_already_set();
+    case magcal::SaveStatus::kFailed:
+      break;
   }
+  PyErr_SetString(PyExc_OSError, error.c_str());
+  throw py::error_already_set();
 }
 
 void bind_calibration(py::module_& m) {
@@ -172,11 +173,13 @@ void bind_calibration(py::module_& m) {
       .def(
           "save",
           [](const Calibration& c, const py::object& path, bool overwrite) {
-            write_text_file(path, magcal::to_json(c), overwrite);
+            save_calibration_file(path, c, nullptr, nullptr, nullptr, overwrite);
           },
           py::arg("path"), py::arg("overwrite") = false,
-          "Writes to_json() to path. Refuses (FileExistsError) to replace an existing "
-          "file unless overwrite=True, and then replaces it atomically.")
+          "Writes to_json() to path as magcal's tools write their outputs "
+          "(save_calibration: a temporary file, then a rename). Refuses "
+          "(FileExistsError) to replace an existing file unless overwrite=True, and a "
+          "recording in progress always (OSError).")
       .def_static("load", &load, py::arg("path"),
                   "Reads a calibration JSON file (magcal_fit -o writes one) with the "
                   "loader's validation. Raises ValueError naming the file and the field.")

@@ -307,11 +307,17 @@ void bind_fit_class(py::module_& m) {
       .def(
           "save",
           [](const FitResult& r, const py::object& path, bool overwrite) {
-            write_text_file(path, to_json(r), overwrite);
+            const FitSummary& summary = ok_summary(r);
+            const Recording* input = r.input.get();
+            save_calibration_file(path, summary.calibration, &summary,
+                                  input != nullptr ? &input->report : nullptr,
+                                  input != nullptr ? &input->samples : nullptr,
+                                  overwrite);
           },
           py::arg("path"), py::arg("overwrite") = false,
-          "Writes to_json() to path, as magcal_fit -o does: never over an existing "
-          "file unless overwrite=True (FileExistsError).")
+          "Writes to_json() to path, as magcal_fit -o does (save_calibration): "
+          "never over an existing file unless overwrite=True (FileExistsError), never "
+          "over a recording in progress (OSError).")
       .def(
           "to_c_header",
           [](const FitResult& r, std::optional<std::string> date_utc) {

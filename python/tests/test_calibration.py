@@ -1,6 +1,7 @@
 """Calibration: construction checked as the loader checks, JSON round trips, files
 never overwritten without overwrite=True, the C header."""
 
+import fcntl
 import json
 import pickle
 
@@ -44,6 +45,21 @@ def test_nothing_is_overwritten_without_overwrite(fit, tmp_path):
     fit.calibration.save(path, overwrite=True)
     assert magcal.Calibration.load(path) == fit.calibration
     assert sorted(p.name for p in tmp_path.iterdir()) == ["recorded.json"]
+
+
+def test_a_recording_in_progress_is_never_replaced(fit, tmp_path):
+    # save() is the library's save_calibration(): the apps' rule, a file another program
+    # writes under a lock (as magcal_log writes its CSV) is never replaced.
+    path = tmp_path / "log.csv"
+    path.write_text("t_s,x,y,z\n")
+    with open(path, "a") as recording:
+        fcntl.flock(recording, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(OSError, match="recording in progress"):
+            fit.calibration.save(path, overwrite=True)
+        with pytest.raises(OSError, match="recording in progress"):
+            fit.save(path, overwrite=True)
+    assert path.read_text() == "t_s,x,y,z\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.csv"]
 
 
 @pytest.mark.parametrize(

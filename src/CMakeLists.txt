@@ -49,6 +49,7 @@ add_library(magcal
   plot.cc
   coverage.cc
   uncertainty.cc
+  solver_logging.cc
   version.cc
 )
 add_library(magcal::magcal ALIAS magcal)
@@ -63,6 +64,11 @@ target_link_libraries(magcal
   PUBLIC Eigen3::Eigen magcal::protocol
   PRIVATE Ceres::ceres nlohmann_json::nlohmann_json)
 target_compile_features(magcal PUBLIC cxx_std_17)
+# quiet_solver_logging() sets glog's level: glog comes with Ceres (Ceres::ceres links
+# glog::glog), unless Ceres was built with its miniglog, which has no level to set.
+if(TARGET glog::glog)
+  target_compile_definitions(magcal PRIVATE MAGCAL_HAVE_GLOG=1)
+endif()
 target_compile_options(magcal PRIVATE
   $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 set_target_properties(magcal PROPERTIES

@@ -264,6 +264,25 @@ TEST_F(MagcalFitTest, OptionErrorsNameTheFlag) {
   }
 }
 
+// A struggling refinement makes Ceres warn through glog; magcal_fit's stderr holds its
+// own sentences only (tests/solver_logging_test.cc shows these samples make Ceres warn).
+TEST_F(MagcalFitTest, NoSolverLinesOnStderr) {
+  Spit(Path("cap.csv"),
+       "x,y,z\n-0.202553033,-0.597729194,50.001117\n-0.174683907,-0.00952432519,"
+       "50.0660716\n0.85694413,-0.313260255,50.2044686\n0.184028085,-0.928566552,"
+       "49.795693\n0.119917804,-0.838734293,50.0648118\n-0.98061428,1.68164491,"
+       "50.1985565\n1.30175713,1.10290506,50.0034217\n-1.51255283,-0.547465229,"
+       "50.0250683\n-0.260231932,0.663134985,50.1586977\n-4.40758265,-2.25985509,"
+       "49.6754916\n");
+  const RunResult r =
+      Run({Path("cap.csv").string(), "--model", "sphere", "--loss", "cauchy"});
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  std::istringstream lines(r.err);
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_EQ(line.rfind("magcal_fit: ", 0), 0u) << "not magcal_fit's: " << line;
+  }
+}
+
 // -o, --plot and the input must be three files: with --force, one would silently replace
 // another (the JSON by the SVG, or the recording by the calibration).
 TEST_F(MagcalFitTest, RefusesOutputsThatNameTheSameFile) {

@@ -26,6 +26,7 @@
 #include "field_arg.h"
 #include "magcal/fit.h"
 #include "magcal/read.h"
+#include "magcal/solver_logging.h"
 #include "magcal/version.h"
 #include "output.h"
 #include "output_file.h"
@@ -315,6 +316,9 @@ int run(const Flags& flags) {
 
 int main(int argc, char** argv) {
   magcal_apps::set_program_name("magcal_fit");
+  // Ceres' glog warnings from a struggling solve are noise here: every failure is a
+  // FitStatus and a sentence (solver_logging.h).
+  magcal::quiet_solver_logging();
   Flags flags;
   CLI::App app{
       "Fits a hard/soft-iron calibration h = W (m - b) to a 3-axis magnetometer log.\n"

@@ -38,6 +38,7 @@
 #include "magcal/export.h"
 #include "magcal/fit.h"
 #include "magcal/json.h"
+#include "magcal/solver_logging.h"
 #include "magcal/version.h"
 #include "monitor.h"
 #include "output_file.h"
@@ -440,6 +441,9 @@ int finish(const Flags& flags, const FitConfig& fit, CalibrationOutput* calibrat
 
 int main(int argc, char** argv) {
   magcal_apps::set_program_name("magcal_log");
+  // Ceres' glog warnings from a struggling solve are noise here: every failure is a
+  // FitStatus and a sentence (solver_logging.h).
+  magcal::quiet_solver_logging();
   CLI::App app{
       "magcal_log: log a magnetometer from a serial port to a CSV that magcal_fit "
       "reads.\n"

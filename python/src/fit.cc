@@ -16,6 +16,7 @@
 #include "bindings.h"
 #include "magcal/coverage.h"
 #include "magcal/json.h"
+#include "magcal/solver_logging.h"
 
 namespace magcal_python {
 namespace {
@@ -93,11 +94,13 @@ std::shared_ptr<FitResult> run_fit(py::handle samples, const FitArguments& argum
     units = result->input->samples.units;
     const Eigen::Matrix3Xd& raw = result->input->samples.raw;
     py::gil_scoped_release release;
+    const magcal::ScopedQuietSolverLogging quiet;  // no glog lines from Ceres
     result->summary = magcal::fit(raw, arguments.options);
   } else {
     const RawSamples raw(samples, "samples");
     const RawView view = raw.view();
     py::gil_scoped_release release;
+    const magcal::ScopedQuietSolverLogging quiet;
     result->summary = magcal::fit(view, arguments.options);
   }
   if (arguments.raw_units) units = *arguments.raw_units;

@@ -139,3 +139,19 @@ def test_the_gil_is_released_during_a_fit():
     assert fit.ok
     during = sum(start < t < end for t in ticks)
     assert during > 100, f"{during} ticks in {end - start:.3f} s of fitting"
+
+
+def test_no_solver_lines_on_stderr(capfd):
+    # Ten samples within 2 degrees of +Z: with the sphere model and the Cauchy loss,
+    # Ceres meets steps it cannot factorise and warns through glog
+    # (tests/solver_logging_test.cc); the module keeps that off stderr during its fits.
+    samples = np.array([
+        [-0.202553033, -0.597729194, 50.001117], [-0.174683907, -0.00952432519, 50.0660716],
+        [0.85694413, -0.313260255, 50.2044686], [0.184028085, -0.928566552, 49.795693],
+        [0.119917804, -0.838734293, 50.0648118], [-0.98061428, 1.68164491, 50.1985565],
+        [1.30175713, 1.10290506, 50.0034217], [-1.51255283, -0.547465229, 50.0250683],
+        [-0.260231932, 0.663134985, 50.1586977], [-4.40758265, -2.25985509, 49.6754916]])
+    result = magcal.fit(samples, model="sphere", loss="cauchy")
+    assert not result.ok
+    err = capfd.readouterr().err
+    assert "Linear solver failure" not in err and "InitGoogleLogging" not in err, err

@@ -10,6 +10,15 @@ cmake_minimum_required(VERSION 3.20)
 if(NOT CMAKE_TOOLCHAIN_FILE)
   set(CMAKE_TOOLCHAIN_FILE "${CMAKE_CURRENT_SOURCE_DIR}/cmake/arm-none-eabi.cmake"
       CACHE FILEPATH "Cross toolchain")
+elseif(NOT IS_ABSOLUTE "${CMAKE_TOOLCHAIN_FILE}" AND
+       NOT EXISTS "${CMAKE_BINARY_DIR}/${CMAKE_TOOLCHAIN_FILE}" AND
+       NOT EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${CMAKE_TOOLCHAIN_FILE}")
+  # CMake looks for a relative toolchain file in the build directory, then in the source
+  # directory (firmware/), not where cmake was run: the command above, from the
+  # repository's root, would fail with "Could not find toolchain file". A relative path
+  # found in neither is taken from the working directory: giving an untyped cache entry
+  # (-DCMAKE_TOOLCHAIN_FILE=...) the FILEPATH type makes it absolute from there.
+  set(CMAKE_TOOLCHAIN_FILE "${CMAKE_TOOLCHAIN_FILE}" CACHE FILEPATH "Cross toolchain")
 endif()
 
 project(magcal_firmware VERSION 0.1.0 LANGUAGES C)

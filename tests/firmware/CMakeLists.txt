@@ -54,3 +54,16 @@ else()
   message(STATUS "qemu-system-arm or arm-none-eabi-gcc not found: the QEMU test of the "
                  "on-device fit is not built (scripts/test installs both)")
 endif()
+
+# The firmware's build commands as README.md and docs/firmware.md write them, extracted
+# from the markdown and run literally from (a copy of) the repository's root, so that the
+# documented commands cannot drift from what works. Label firmware; skips (77) without
+# arm-none-eabi-gcc except under CI=true.
+if(Python3_Interpreter_FOUND)
+  add_test(NAME firmware_doc_commands
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/doc_commands_test.py
+                   --repo ${PROJECT_SOURCE_DIR}
+                   --work ${CMAKE_CURRENT_BINARY_DIR}/doc_commands)
+  set_tests_properties(firmware_doc_commands PROPERTIES
+                       LABELS firmware SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()

@@ -158,13 +158,11 @@ int magcal_internal_is_calibration_prefix(const char* body, const char* end) {
 magcal_line_kind magcal_protocol_parse_calibration(const char* line, size_t length,
                                                    magcal_cal_line* out) {
   const magcal_line_kind kind = magcal_protocol_parse(line, length, 0);
-  const char* begin = line;
-  const char* star;
+  const char* body;
+  const char* end;
   if (kind != MAGCAL_LINE_CALIBRATION || out == 0) return kind;
-  while (*begin != '$') ++begin; /* parse found it: only blanks before it */
-  star = begin;
-  while (*star != '*') ++star;
-  return magcal_internal_parse_calibration_body(begin + 1, star, out);
+  magcal_internal_frame_body(line, &body, &end);
+  return magcal_internal_parse_calibration_body(body, end, out);
 }
 
 /* Appends a uint32 and a comma. */
@@ -175,11 +173,7 @@ static size_t put_u32(char* p, uint32_t value) {
 }
 
 static size_t put_word(char* p, const char* word) {
-  size_t n = 0;
-  while (word[n] != '\0') {
-    p[n] = word[n];
-    ++n;
-  }
+  const size_t n = magcal_internal_put(p, word);
   p[n] = ',';
   return n + 1;
 }
@@ -191,10 +185,7 @@ size_t magcal_protocol_format_calibration(char* buffer, size_t capacity,
   size_t n = 0;
   int i, count, decimals;
   if ((unsigned)line->type > 3u) return 0; /* enums may be unsigned (short) */
-  text[n++] = '$';
-  text[n++] = 'C';
-  text[n++] = 'A';
-  text[n++] = 'L';
+  n += magcal_internal_put(text, "$CAL");
   text[n++] = kTags[line->type];
   text[n++] = ',';
   switch (line->type) {

@@ -76,25 +76,18 @@ int magcal_internal_is_inertial_prefix(const char* body, const char* end) {
 magcal_line_kind magcal_protocol_parse_inertial(const char* line, size_t length,
                                                 magcal_inertial* out) {
   const magcal_line_kind kind = magcal_protocol_parse(line, length, 0);
-  const char* begin = line;
-  const char* star;
+  const char* body;
+  const char* end;
   if (kind != MAGCAL_LINE_INERTIAL || out == 0) return kind;
-  while (*begin != '$') ++begin; /* parse found it: only blanks before it */
-  star = begin;
-  while (*star != '*') ++star;
-  return magcal_internal_parse_inertial_body(begin + 1, star, out);
+  magcal_internal_frame_body(line, &body, &end);
+  return magcal_internal_parse_inertial_body(body, end, out);
 }
 
 size_t magcal_protocol_format_inertial(char* buffer, size_t capacity,
                                        const magcal_inertial* inertial) {
   char text[MAGCAL_PROTOCOL_MAX_INERTIAL_FORMATTED + 1];
-  size_t n = 0;
+  size_t n = magcal_internal_put(text, "$IMU,");
   int i;
-  text[n++] = '$';
-  text[n++] = 'I';
-  text[n++] = 'M';
-  text[n++] = 'U';
-  text[n++] = ',';
   n += magcal_internal_format_u32(text + n, inertial->seq);
   for (i = 0; i < VALUES; ++i) {
     const float value = i < 3 ? inertial->accel[i] : inertial->gyro[i - 3];

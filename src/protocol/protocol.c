@@ -372,6 +372,20 @@ size_t magcal_internal_format_fixed(char* p, float value, int decimals) {
   return n;
 }
 
+void magcal_internal_frame_body(const char* line, const char** body, const char** end) {
+  const char* p = line;
+  while (*p != '$') ++p; /* parse found it: only blanks before it */
+  *body = p + 1;
+  while (*p != '*') ++p;
+  *end = p;
+}
+
+size_t magcal_internal_put(char* p, const char* text) {
+  size_t n = 0;
+  for (; text[n] != '\0'; ++n) p[n] = text[n];
+  return n;
+}
+
 size_t magcal_internal_format_u32(char* p, uint32_t seq) {
   char digits[10];
   size_t count = 0;
@@ -418,13 +432,8 @@ size_t magcal_protocol_format_plain(char* buffer, size_t capacity, float x, floa
 size_t magcal_protocol_format_framed(char* buffer, size_t capacity, uint32_t seq, float x,
                                      float y, float z) {
   char line[MAGCAL_PROTOCOL_MAX_FORMATTED + 1];
-  size_t n = 0;
+  size_t n = magcal_internal_put(line, "$MAG,");
   size_t written;
-  line[n++] = '$';
-  line[n++] = 'M';
-  line[n++] = 'A';
-  line[n++] = 'G';
-  line[n++] = ',';
   n += magcal_internal_format_u32(line + n, seq);
   line[n++] = ',';
   written = format_triple(line + n, x, y, z);

@@ -25,6 +25,12 @@ size_t magcal_internal_format_u32(char* p, uint32_t value);
  * for 5 more bytes. */
 size_t magcal_internal_finish_frame(char* line, size_t n, char* buffer, size_t capacity);
 
+/* The body [*body, *end) of a line magcal_protocol_parse() found to be a valid frame:
+ * after its '$', before its '*'. */
+void magcal_internal_frame_body(const char* line, const char** body, const char** end);
+/* Copies the NUL-terminated `text` to p; returns its length. */
+size_t magcal_internal_put(char* p, const char* text);
+
 /* A $CAL frame body [body, end) (after '$', before '*', checksum verified): CALIBRATION
  * (with *out filled when not NULL), BAD_SYNTAX or BAD_VALUE. */
 magcal_line_kind magcal_internal_parse_calibration_body(const char* body, const char* end,

@@ -4,14 +4,12 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <charconv>
 #include <chrono>
 #include <cstring>
 #include <ctime>
 #include <vector>
 
 #include "monitor.h"
-#include "output_file.h"
 
 namespace magcal::logger {
 
@@ -106,100 +104,6 @@ std::string LineCounts::bad_text() const {
     text += std::to_string(bad[i]);
   }
   return text.empty() ? "none" : text;
-}
-
-// ---- CsvWriter ----------------------------------------------------------------------
-
-CsvWriter::~CsvWriter() {
-  std::string ignored;
-  close(&ignored);
-}
-
-bool CsvWriter::open(const std::string& path, bool force, std::string* error) {
-  // Straight into the file, not a temporary: a recording in progress is on disk under
-  // its own name whatever happens to this process (output_file.h).
-  const int fd = magcal_apps::create_recording(path, force, error);
-  if (fd < 0) return false;
-  file_ = fdopen(fd, "w");
-  if (file_ == nullptr) {
-    *error = "cannot open '" + path + "': " + std::strerror(errno);
-    ::close(fd);
-    return false;
-  }
-  std::setvbuf(file_, nullptr, _IOFBF, 1 << 16);
-  path_ = path;
-  return true;
-}
-
-void CsvWriter::write_comment(std::string_view text) {
-  if (file_ == nullptr) return;
-  std::string line = "# ";
-  line += text;
-  line += '\n';
-  if (std::fwrite(line.data(), 1, line.size(), file_) != line.size() && !failed_) {
-    failed_ = true;
-    write_errno_ = errno;
-  }
-  dirty_ = true;
-}
-
-void CsvWriter::write_sample(double time_s, const magcal_sample& sample) {
-  if (file_ == nullptr) return;
-  if (!header_written_) {
-    has_seq_column_ = sample.has_seq != 0;
-    const std::string suffix = units_.empty() ? "" : "_" + units_;
-    std::string header = "t_s,mag_x" + suffix + ",mag_y" + suffix + ",mag_z" + suffix;
-    if (has_seq_column_) header += ",seq";
-    header += '\n';
-    std::fputs(header.c_str(), file_);
-    header_written_ = true;
-  }
-  char row[160];
-  char* p = row;
-  char* const end = row + sizeof row;
-  // Microseconds: the host clock's useful resolution for USB serial.
-  std::to_chars_result result =
-      std::to_chars(p, end, time_s, std::chars_format::fixed, 6);
-  p = result.ptr;
-  for (const float value : {sample.x, sample.y, sample.z}) {
-    *p++ = ',';
-    p = std::to_chars(p, end, value).ptr;  // shortest text that reads back exactly
-  }
-  if (has_seq_column_) {
-    *p++ = ',';
-    // A plain line in a framed stream has no sequence number: the field stays empty.
-    if (sample.has_seq) p = std::to_chars(p, end, sample.seq).ptr;
-  }
-  *p++ = '\n';
-  const std::size_t length = static_cast<std::size_t>(p - row);
-  if (std::fwrite(row, 1, length, file_) != length && !failed_) {
-    failed_ = true;
-    write_errno_ = errno;
-  }
-  dirty_ = true;
-}
-
-void CsvWriter::flush_if_due(double now_s, double period_s) {
-  if (file_ == nullptr || !dirty_ || now_s - last_flush_s_ < period_s) return;
-  if (std::fflush(file_) != 0 && !failed_) {
-    failed_ = true;
-    write_errno_ = errno;
-  }
-  last_flush_s_ = now_s;
-  dirty_ = false;
-}
-
-bool CsvWriter::close(std::string* error) {
-  if (file_ == nullptr) return true;
-  int close_errno = 0;
-  const bool closed = magcal_apps::close_synced(file_, &close_errno);
-  file_ = nullptr;
-  magcal_apps::sync_folder_of(path_);
-  if (!failed_ && closed) return true;
-  // The first failure: an earlier write's, else the close's.
-  *error = "writing " + path_ +
-           " failed: " + std::strerror(failed_ ? write_errno_ : close_errno);
-  return false;
 }
 
 // ---- The reading loop ---------------------------------------------------------------
@@ -306,8 +210,7 @@ class Session {
                    std::to_string(sample.seq));
           }
         }
-        csv_->write_sample(time_s, sample);
-        ++counts_.samples;
+        log_sample(time_s, sample);
         batch_.emplace_back(sample.x, sample.y, sample.z);
         if (options_.max_samples > 0 && counts_.samples >= options_.max_samples) {
           stop_ = true;
@@ -344,6 +247,13 @@ class Session {
         post("device: " + shown);
         return;
       }
+      case MAGCAL_LINE_INERTIAL: {
+        // Protocol 3: held for the sample that follows (inertial.h).
+        magcal_inertial inertial{};
+        magcal_protocol_parse_inertial(line.data(), line.size(), &inertial);
+        if (recording_) pairing_.on_inertial(inertial);
+        return;
+      }
       case MAGCAL_LINE_EMPTY:
         ++counts_.empty;
         return;
@@ -377,6 +287,8 @@ class Session {
 
   // After each chunk: hand the samples and counts to the monitor, flush when due.
   void publish() {
+    counts_.inertial_unclaimed = pairing_.unclaimed();
+    counts_.motion = motion_.motion();
     counts_.seq_missing = sequence_.missing();
     counts_.seq_gaps = sequence_.gaps();
     counts_.seq_restarts = sequence_.restarts();
@@ -412,6 +324,14 @@ class Session {
   void end_await() { stop_ = true; }
 
  private:
+  // A sample to the CSV, with the accelerometer and gyroscope of its $IMU line if any.
+  void log_sample(double time_s, const magcal_sample& sample) {
+    const std::optional<magcal_inertial> inertial = pairing_.claim(sample);
+    csv_->write_sample(time_s, sample, inertial ? &*inertial : nullptr);
+    motion_.add(inertial ? &*inertial : nullptr);
+    ++counts_.samples;
+    if (inertial) ++counts_.inertial_samples;
+  }
   void report(std::string text) { messages_.push_back(std::move(text)); }
   void post(std::string text) { messages_.push_back(std::move(text)); }
 
@@ -430,6 +350,8 @@ class Session {
   bool start_sent_ = false;
   DeviceFitTracker device_;
   std::vector<Eigen::Vector3f> device_tail_;
+  InertialPairing pairing_;
+  MotionTracker motion_;
 };
 
 // --device-fit after a stop we chose (not a hang-up or an error): the bytes left unread

@@ -13,11 +13,13 @@
 #include <cstdint>
 #include <cstdio>
 #include <functional>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "device_fit.h"
+#include "inertial.h"
 #include "magcal/protocol.h"
 
 namespace magcal::logger {
@@ -98,6 +100,11 @@ struct LineCounts {
   std::int64_t device_samples = -1;
   std::int64_t device_cells_covered = 0;
   std::int64_t device_cells = 0;
+  // Protocol 3's accelerometer and gyroscope ($IMU, inertial.h): samples logged with
+  // them, $IMU lines no sample claimed, and what they say about the device now.
+  std::int64_t inertial_samples = 0;
+  std::int64_t inertial_unclaimed = 0;
+  Motion motion;
 
   std::int64_t bad_total() const;
   // "garbage 2, bad checksum 1" (reasons with a non-zero count), or "none".
@@ -108,9 +115,13 @@ struct LineCounts {
 //   # magcal_log <version>: <port> at <baud> baud, started <UTC time>
 //   t_s,mag_x,mag_y,mag_z,seq        (mag_x_<units>... when the units are known)
 //   0.010234,-12.34,5.6,-40.15,17
-// The header is written with the first sample, with the seq column when that sample is
-// framed; device messages become "# device: ..." comment lines. Values are the shortest
-// decimal text that reads back as the same float (so "5.60" sent reads back as "5.6").
+// The header has the seq column when the first sample is framed, and the accelerometer
+// and gyroscope columns acc_x_mps2,acc_y_mps2,acc_z_mps2,gyr_x_radps,gyr_y_radps,
+// gyr_z_radps after it when a sample of the first kHeaderSamples (within kHeaderWait_s)
+// came with them ($IMU): the first rows are held until then, since the line before the
+// first sample is often cut (the port opened mid-line). A sample without them has empty
+// cells there. Device messages become "# device: ..." comment lines. Values are the
+// shortest decimal text that reads back as the same float ("5.60" reads back as "5.6").
 class CsvWriter {
  public:
   CsvWriter() = default;
@@ -123,7 +134,9 @@ class CsvWriter {
   bool open(const std::string& path, bool force, std::string* error);
   void set_units(const std::string& units) { units_ = units; }
   void write_comment(std::string_view text);
-  void write_sample(double time_s, const magcal_sample& sample);
+  // A sample, with its accelerometer and gyroscope when `inertial` is not null.
+  void write_sample(double time_s, const magcal_sample& sample,
+                    const magcal_inertial* inertial = nullptr);
   // fflush when at least `period_s` passed since the last flush; `now_s` any clock.
   void flush_if_due(double now_s, double period_s);
   // Flushes, fsyncs the file and its folder, closes. False with *error on failure.
@@ -131,13 +144,34 @@ class CsvWriter {
   bool is_open() const { return file_ != nullptr; }
   bool failed() const { return failed_; }
   const std::string& path() const { return path_; }
+  bool has_inertial_columns() const { return has_inertial_columns_; }
+
+  static constexpr std::size_t kHeaderSamples = 4;
+  static constexpr double kHeaderWait_s = 1.0;
 
  private:
+  // A comment line (with its "\n"), or a sample when `comment` is empty.
+  struct Held {
+    std::string comment;
+    double time_s;
+    magcal_sample sample;
+    std::optional<magcal_inertial> inertial;
+  };
+  void put(std::string_view text);
+  void write_row(double time_s, const magcal_sample& sample,
+                 const magcal_inertial* inertial);
+  // Writes the header, with the inertial columns or not, and what was held.
+  void release_held(bool inertial_columns);
+
   std::FILE* file_ = nullptr;
   std::string path_;
   std::string units_;
   bool header_written_ = false;
   bool has_seq_column_ = false;
+  bool has_inertial_columns_ = false;
+  std::vector<Held> held_;  // before the header
+  std::size_t held_samples_ = 0;
+  double held_since_s_ = 0.0;
   bool failed_ = false;
   int write_errno_ = 0;
   double last_flush_s_ = 0.0;

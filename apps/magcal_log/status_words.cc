@@ -33,14 +33,15 @@ StatusWords status_words(const LiveFigures& figures) {
         format("device %lld samples %lld %%", static_cast<long long>(c.device_samples),
                static_cast<long long>(100 * c.device_cells_covered / c.device_cells));
   }
+  words.motion = motion_word(c.motion);
   if (figures.coverage_percent < kCoverageGoalPercent) words.hint = figures.coverage_hint;
   return words;
 }
 
 std::string StatusWords::line() const {
   std::string text;
-  for (const std::string* word :
-       {&samples, &rate, &lost, &bad, &coverage, &rms, &heading, &fit, &device}) {
+  for (const std::string* word : {&samples, &rate, &lost, &bad, &coverage, &rms, &heading,
+                                  &fit, &device, &motion}) {
     if (word->empty()) continue;
     if (!text.empty()) text += "  ";
     text += *word;

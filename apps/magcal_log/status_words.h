@@ -38,6 +38,8 @@ struct StatusWords {
   std::string heading;   // "heading 0.07 deg": its predicted heading error
   std::string fit;       // "fit: ill-conditioned": a live fit without figures
   std::string device;    // "device 1500 samples 83 %": its on-device run (--device-fit)
+  std::string motion;    // "tilt 12 deg static": from its accelerometer and gyroscope
+                         // ($IMU lines, inertial.h)
   std::string hint;      // "rotate about the X axis": below the goal only
 
   // The terminal's status line: the words in the order above, two spaces apart, the

@@ -45,6 +45,18 @@ void print_summary(const SessionResult& session) {
   } else {
     std::fprintf(stderr, "  sequence: no samples missing\n");
   }
+  if (counts.inertial_samples > 0 || counts.inertial_unclaimed > 0) {
+    const std::string unclaimed = counts.inertial_unclaimed > 0
+                                      ? ", " + std::to_string(counts.inertial_unclaimed) +
+                                            " $IMU lines without a sample"
+                                      : "";
+    std::fprintf(
+        stderr,
+        "  accelerometer and gyroscope: %lld of %lld samples (columns acc_*_mps2, "
+        "gyr_*_radps)%s\n",
+        static_cast<long long>(counts.inertial_samples),
+        static_cast<long long>(counts.samples), unclaimed.c_str());
+  }
   const Coverage& coverage = session.coverage;
   std::fprintf(stderr, "  coverage %.0f %% of the sphere%s%s\n",
                100.0 * coverage.fraction, coverage.hints.empty() ? "" : "; ",
@@ -150,6 +162,8 @@ nlohmann::json summary_json(const SessionResult& session, int exit_code) {
     bad[to_string(static_cast<BadReason>(i))] = counts.bad[i];
   }
   json["bad"] = bad;
+  json["inertial_samples"] = counts.inertial_samples;
+  json["inertial_unclaimed"] = counts.inertial_unclaimed;
   json["seq_missing"] = counts.seq_missing;
   json["seq_gaps"] = counts.seq_gaps;
   json["seq_restarts"] = counts.seq_restarts;

@@ -64,7 +64,7 @@ std::string status_json(const LiveSnapshot& snapshot) {
   json["words"] = {{"samples", w.samples}, {"rate", w.rate},         {"lost", w.lost},
                    {"bad", w.bad},         {"coverage", w.coverage}, {"rms", w.rms},
                    {"heading", w.heading}, {"fit", w.fit},           {"hint", w.hint},
-                   {"device", w.device},   {"line", w.line()}};
+                   {"device", w.device},   {"motion", w.motion},     {"line", w.line()}};
   json["samples"] = snapshot.samples != nullptr ? snapshot.samples->size() : 0;
   json["rate_hz"] = snapshot.rate_hz;
   json["coverage_percent"] = snapshot.coverage_percent;

@@ -56,7 +56,7 @@ DeviceModel::DeviceModel(const SimulationOptions& simulation, LineProtocol proto
       random_(simulation.seed ^ 0x5eedULL),
       seq_(first_seq) {}
 
-std::string DeviceModel::sample_line() {
+void DeviceModel::ensure_chunk() {
   if (chunk_.raw.cols() == 0 || chunk_position_ >= chunk_.raw.cols()) {
     SimulationOptions simulation = simulation_;
     // Chunks of 10000: memory stays small however long the stream.
@@ -65,6 +65,33 @@ std::string DeviceModel::sample_line() {
     chunk_ = simulate(simulation);
     chunk_position_ = 0;
   }
+}
+
+bool DeviceModel::sends_inertial() const {
+  return simulation_.inertial && protocol_ == LineProtocol::kFramed;
+}
+
+std::string DeviceModel::inertial_line() {
+  if (!sends_inertial()) return "";
+  ensure_chunk();
+  if (chunk_.accel_mps2.cols() != chunk_.raw.cols()) return "";
+  magcal_inertial inertial{};
+  inertial.seq = seq_;
+  for (int i = 0; i < 3; ++i) {
+    inertial.accel[i] = static_cast<float>(chunk_.accel_mps2(i, chunk_position_));
+    inertial.gyro[i] = static_cast<float>(chunk_.gyro_radps(i, chunk_position_));
+  }
+  char line[MAGCAL_PROTOCOL_MAX_INERTIAL_FORMATTED + 1];
+  const std::size_t n = magcal_protocol_format_inertial(line, sizeof line, &inertial);
+  return std::string(line, n);
+}
+
+std::string DeviceModel::record_header() const {
+  return sends_inertial() ? "seq,x,y,z,ax,ay,az,gx,gy,gz\n" : "seq,x,y,z\n";
+}
+
+std::string DeviceModel::sample_line() {
+  ensure_chunk();
   const float x = static_cast<float>(chunk_.raw(0, chunk_position_));
   const float y = static_cast<float>(chunk_.raw(1, chunk_position_));
   const float z = static_cast<float>(chunk_.raw(2, chunk_position_));
@@ -81,10 +108,20 @@ std::string DeviceModel::sample_line() {
   return std::string(line, n);
 }
 
-std::string DeviceModel::record_row(const std::string& line) const {
+std::string DeviceModel::record_row(const std::string& line,
+                                    const std::string& inertial) const {
   // Strip "$MAG," and "*HH\r\n", or prefix the index to "x,y,z".
-  if (protocol_ == LineProtocol::kFramed) return line.substr(5, line.size() - 10) + '\n';
-  return std::to_string(index_) + "," + line.substr(0, line.size() - 2) + '\n';
+  if (protocol_ == LineProtocol::kPlain) {
+    return std::to_string(index_) + "," + line.substr(0, line.size() - 2) + '\n';
+  }
+  std::string row = line.substr(5, line.size() - 10);
+  if (sends_inertial()) {
+    // The values of "$IMU,<seq>,<six values>*HH\r\n", or six empty cells.
+    const std::size_t values = inertial.find(',', 5);
+    row += inertial.empty() ? ",,,,,,"
+                            : inertial.substr(values, inertial.size() - 5 - values);
+  }
+  return row + '\n';
 }
 
 std::string DeviceModel::fault_bytes(FaultKind kind, std::int64_t number) {

@@ -35,11 +35,20 @@ class DeviceModel {
   // The current sample's line, with its "\r\n". A sample beyond the protocol's range (a
   // huge --offset) gives a line with a bad value, as such a device would send.
   std::string sample_line();
+  // True when the simulation has an accelerometer and gyroscope (--inertial) and the
+  // lines are framed: each sample line then follows its inertial_line().
+  bool sends_inertial() const;
+  // The current sample's "$IMU,<seq>,...*HH\r\n" line (protocol 3), sent before its
+  // sample_line(); "" when !sends_inertial() or a value is beyond the protocol's range.
+  std::string inertial_line();
   // The values of the last sample_line(), as floats before formatting (what the
   // firmware's on-device calibration fits).
   const std::array<float, 3>& last_sample() const { return last_sample_; }
-  // The --record row ("seq,x,y,z\n", values as sent) of a line sample_line() gave.
-  std::string record_row(const std::string& line) const;
+  // The --record row ("seq,x,y,z\n", values as sent) of a line sample_line() gave; with
+  // sends_inertial(), ",ax,ay,az,gx,gy,gz" as sent in `inertial` (empty when that is "").
+  std::string record_row(const std::string& line, const std::string& inertial = "") const;
+  // The --record file's header: "seq,x,y,z", with ",ax,ay,az,gx,gy,gz" when inertial.
+  std::string record_header() const;
   // The bytes fault `kind` sends now; `number` counts the faults of that kind so far
   // (a message says it). Empty for a drop. Consumes nothing: see next_sample().
   std::string fault_bytes(FaultKind kind, std::int64_t number);
@@ -47,6 +56,9 @@ class DeviceModel {
   void next_sample();
 
  private:
+  // The chunk holding the current sample, simulated when needed.
+  void ensure_chunk();
+
   SimulationOptions simulation_;
   LineProtocol protocol_;
   std::mt19937_64 random_;

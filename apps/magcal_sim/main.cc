@@ -121,6 +121,11 @@ int run_pty(const Flags& flags, const magcal::SimulationOptions& simulation,
   if (flags.output != "-") {
     return usage_error("--pty streams to the pty; use --record to keep a copy");
   }
+  if (simulation.inertial && options.protocol == magcal::sim::LineProtocol::kPlain) {
+    return usage_error(
+        "--inertial with --pty sends $IMU lines, which pair with framed lines by seq: "
+        "drop --protocol plain");
+  }
   magcal::sim::PtyReport report;
   std::string error;
   if (magcal::sim::run_pty_device(options, stdout, &report, &error) != 0) {
@@ -262,7 +267,8 @@ void add_pty_flags(CLI::App* app, Flags* flags) {
       "hang up, q quit); the device answers the on-device calibration's commands "
       "s, e, z, g sent on the pty (docs/protocol.md)");
   pty->add_option("--protocol", flags->protocol,
-                  "plain: x,y,z; framed: $MAG,seq,x,y,z*HH")
+                  "plain: x,y,z; framed: $MAG,seq,x,y,z*HH (with --inertial, each after "
+                  "its $IMU,seq,ax,ay,az,gx,gy,gz*HH)")
       ->check(CLI::IsMember({"plain", "framed"}))
       ->capture_default_str();
   pty->add_option(
@@ -319,9 +325,7 @@ int main(int argc, char** argv) {
   apply_truth_flags(flags, &options);
   magcal::sim::apply_scenario_flags(scenario, &options);
   if (std::string error; !options.Validate(&error)) return usage_error(error);
-  if (options.inertial) {
-    if (flags.pty)
-      return usage_error("--inertial: the simulated device streams $MAG only");
+  if (options.inertial && !flags.pty) {
     if (app.count("--style") > 0 && flags.style != "full") {
       return usage_error("--inertial writes its columns in --style full");
     }

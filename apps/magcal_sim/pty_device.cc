@@ -60,7 +60,7 @@ class Device {
           magcal_apps::create_recording(options_.record_path, options_.force, error);
       if (fd < 0) return false;
       record_ = fdopen(fd, "w");
-      std::fputs("seq,x,y,z\n", record_);
+      std::fputs(model_.record_header().c_str(), record_);
     }
     if (options_.keys) open_keys();
     pty_.set_keys(&keys_fd_, [this] { read_keys(); });
@@ -205,10 +205,14 @@ class Device {
   }
 
   void send_sample() {
+    // Protocol 3: the accelerometer and gyroscope first, as the firmware sends them.
+    std::string inertial = model_.inertial_line();
+    if (!inertial.empty() && !write(inertial)) inertial.clear();
     const std::string line = model_.sample_line();
     if (!write(line)) return;
     ++report_->samples_sent;
-    if (record_ != nullptr) std::fputs(model_.record_row(line).c_str(), record_);
+    if (record_ != nullptr)
+      std::fputs(model_.record_row(line, inertial).c_str(), record_);
     std::string answer;  // a calibration run's progress line, when one is due
     calibration_.sample(model_.last_sample(), now_ms(), &answer);
     if (!answer.empty()) write(answer);

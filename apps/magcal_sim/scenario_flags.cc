@@ -82,7 +82,8 @@ void add_scenario_flags(CLI::App* app, ScenarioFlags* flags, SimulationOptions* 
       app->add_option_group("inertial", "accelerometer and gyroscope columns (issue 13)");
   inertial->add_flag(
       "--inertial", options->inertial,
-      "Write acc_x_mps2.. and gyr_x_radps.. columns (implies --style full)");
+      "Write acc_x_mps2.. and gyr_x_radps.. columns (implies --style full); with "
+      "--pty, send each sample's $IMU line before its $MAG (protocol 3)");
   inertial
       ->add_option("--accel-noise", options->accel_noise_mps2,
                    "Accelerometer white noise per axis, m/s^2")

@@ -69,7 +69,7 @@ function onHello(hello) {
 // ---- The words -----------------------------------------------------------------------
 
 const wordIds = ['samples', 'rate', 'lost', 'bad', 'coverage', 'rms', 'heading', 'fit',
-                 'hint', 'line'];
+                 'motion', 'hint', 'line'];
 
 function showStatus(status) {
   live.status = status;

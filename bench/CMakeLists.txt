@@ -11,3 +11,10 @@ if(TARGET magcal_eval_support)
   target_link_libraries(real_trials PRIVATE magcal_eval_support)
   target_compile_features(real_trials PRIVATE cxx_std_17)
 endif()
+
+# The joint (gravity) fit against the magnitude-only fit (issue 13's speed target). It
+# calls the internal module directly, so it sees src/.
+add_executable(gravity_benchmark gravity_benchmark.cc)
+target_link_libraries(gravity_benchmark PRIVATE magcal::magcal benchmark::benchmark)
+target_include_directories(gravity_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_compile_features(gravity_benchmark PRIVATE cxx_std_17)

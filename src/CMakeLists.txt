@@ -43,6 +43,7 @@ add_library(magcal
   column_names.cc
   subsample.cc
   refine.cc
+  gravity_fit.cc
   robust_statistics.cc
   apply.cc
   export.cc

@@ -1,0 +1,574 @@
+// The joint magnitude-and-dip fit. The model, residuals and guard: gravity_fit.h;
+// the maths: docs/gravity.md.
+#include "gravity_fit.h"
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "gravity_residuals.h"
+
+namespace magcal::internal {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDegToRad = kPi / 180.0;
+// Median of the chi-square distribution with 3 degrees of freedom.
+constexpr double kChiSquare3Median = 2.365974;
+// The parameter count: b (3), W's upper triangle (6), the rotation (3), the dip (1).
+constexpr int kParameters = 13;
+// Ceres tolerances as in refine.cc: the estimate must be converged to well under its
+// standard deviation (a relative cost change of 1e-10 leaves it about 0.001 sigma away
+// at N = 14326).
+constexpr double kFunctionTolerance = 1e-10;
+constexpr double kGradientTolerance = 1e-14;
+constexpr double kParameterTolerance = 1e-12;
+// A dip within this of its bound counts as on the bound, radians (0.01 deg).
+constexpr double kBoundMargin = 1e-4;
+
+// What the fit needs per sample, fixed for a solve.
+struct Data {
+  const Eigen::Ref<const Eigen::Matrix3Xd>& raw;
+  const Eigen::Ref<const Eigen::VectorXd>& weights;
+  std::vector<Eigen::Index> static_index;  // the static samples
+  Eigen::Matrix3Xd down;                   // unit down of each static sample
+  std::vector<double> accel_norm;          // |a| of each static sample
+  double sigma_m = 0.0;
+  double sigma_a = 0.0;
+};
+
+// The noise's figures at an estimate (gravity_fit.h): the standard deviation and the
+// expected value of |h_i| (every sample), the standard deviation of d_i (the static
+// samples).
+struct Sigmas {
+  Eigen::VectorXd magnitude;
+  Eigen::VectorXd magnitude_target;
+  Eigen::VectorXd dip;
+};
+
+Sigmas predicted_sigmas(const Data& data, const Parameters& p) {
+  const Eigen::Matrix3d w = p.soft_iron();
+  const Eigen::Matrix3d r = p.alignment();
+  Sigmas sigmas;
+  const double variance_m = data.sigma_m * data.sigma_m;
+  const double trace_ww = (w * w).trace();
+  sigmas.magnitude.resize(data.raw.cols());
+  sigmas.magnitude_target.resize(data.raw.cols());
+  for (Eigen::Index i = 0; i < data.raw.cols(); ++i) {
+    const Eigen::Vector3d h = w * (data.raw.col(i) - p.offset);
+    const double along = (w * h.normalized()).squaredNorm();
+    sigmas.magnitude(i) = data.sigma_m * std::sqrt(along);
+    // E|h + n| = |h| + tr(P Sigma_h P) / (2 |h|) to second order, Sigma_h = s^2 W W.
+    sigmas.magnitude_target(i) = 1.0 + 0.5 * variance_m * (trace_ww - along) / h.norm();
+  }
+  const auto n = static_cast<Eigen::Index>(data.static_index.size());
+  sigmas.dip.resize(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Vector3d h = r * w * (data.raw.col(data.static_index[k]) - p.offset);
+    const Eigen::Vector3d unit = h.normalized();
+    const Eigen::Vector3d down = data.down.col(k);
+    const Eigen::Vector3d h_across = down - down.dot(unit) * unit;  // P_h down
+    const Eigen::Vector3d a_across = unit - unit.dot(down) * down;  // P_down h^
+    const double mag = data.sigma_m * (w * r.transpose() * h_across).norm() / h.norm();
+    const double acc = data.sigma_a * a_across.norm() / data.accel_norm[k];
+    sigmas.dip(k) = std::sqrt(mag * mag + acc * acc);
+  }
+  return sigmas;
+}
+
+// d_i at an estimate (unscaled).
+Eigen::VectorXd dip_residuals(const Data& data, const Parameters& p) {
+  const auto n = static_cast<Eigen::Index>(data.static_index.size());
+  Eigen::VectorXd d(n);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    const Eigen::Vector3d h =
+        p.alignment() * p.soft_iron() * (data.raw.col(data.static_index[k]) - p.offset);
+    d(k) = h.normalized().dot(data.down.col(k)) - std::sin(p.dip);
+  }
+  return d;
+}
+
+std::unique_ptr<ceres::LossFunction> make_loss(Loss loss, double scale) {
+  switch (loss) {
+    case Loss::kHuber:
+      return std::make_unique<ceres::HuberLoss>(scale);
+    case Loss::kCauchy:
+      return std::make_unique<ceres::CauchyLoss>(scale);
+    default:
+      return nullptr;
+  }
+}
+
+struct Solve {
+  ceres::Solver::Summary summary;
+  bool covariance_ok = false;
+  Eigen::MatrixXd covariance;  // kParameters x kParameters, gravity_fit.h's order
+};
+
+// The tangent-space covariance of the blocks as gravity_fit.h orders them: Ceres'
+// quaternion tangent is half the rotation vector (Plus = [cos|d|, sin|d| d^] * q), so
+// the rotation rows scale by 2.
+bool parameter_covariance(ceres::Problem* problem, Parameters* p, bool dip_free,
+                          int threads, Eigen::MatrixXd* covariance) {
+  ceres::Covariance::Options options;
+  options.num_threads = threads;
+  ceres::Covariance estimator(options);
+  std::vector<const double*> blocks = {p->offset.data(), p->upper.data(), p->rotation};
+  if (dip_free) blocks.push_back(&p->dip);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (std::size_t i = 0; i < blocks.size(); ++i) {
+    for (std::size_t j = i; j < blocks.size(); ++j)
+      pairs.emplace_back(blocks[i], blocks[j]);
+  }
+  if (!estimator.Compute(pairs, problem)) return false;
+  const int size = dip_free ? kParameters : kParameters - 1;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> tangent(size,
+                                                                                 size);
+  if (!estimator.GetCovarianceMatrixInTangentSpace(blocks, tangent.data())) return false;
+  Eigen::VectorXd scale = Eigen::VectorXd::Ones(size);
+  scale.segment<3>(9).setConstant(2.0);
+  covariance->setZero(kParameters, kParameters);
+  covariance->topLeftCorner(size, size) =
+      scale.asDiagonal() * Eigen::MatrixXd(tangent) * scale.asDiagonal();
+  return covariance->allFinite();
+}
+
+Solve solve(const Data& data, const Sigmas& sigmas, const GravityFitOptions& options,
+            bool dip_free, bool want_covariance, Parameters* p) {
+  const std::unique_ptr<ceres::LossFunction> loss =
+      make_loss(options.loss, options.loss_scale);
+  ceres::Problem::Options problem_options;
+  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+  ceres::Problem problem(problem_options);
+  for (Eigen::Index i = 0; i < data.raw.cols(); ++i) {
+    if (!(data.weights(i) > 0.0)) continue;
+    problem.AddResidualBlock(
+        MagnitudeResidual::Create(data.raw.col(i), sigmas.magnitude_target(i),
+                                  data.sigma_m, std::sqrt(data.weights(i))),
+        loss.get(), p->offset.data(), p->upper.data());
+  }
+  for (std::size_t k = 0; k < data.static_index.size(); ++k) {
+    const Eigen::Index i = data.static_index[k];
+    const auto kk = static_cast<Eigen::Index>(k);
+    if (!(data.weights(i) > 0.0)) continue;
+    problem.AddResidualBlock(
+        DipResidual::Create(data.raw.col(i), data.down.col(kk), data.sigma_m,
+                            data.sigma_a / data.accel_norm[k],
+                            std::sqrt(data.weights(i))),
+        loss.get(), p->offset.data(), p->upper.data(), p->rotation, &p->dip);
+  }
+  problem.SetManifold(p->rotation, new ceres::QuaternionManifold);
+  if (dip_free) {
+    const double bound = options.max_abs_dip_deg * kDegToRad;
+    problem.SetParameterLowerBound(&p->dip, 0, -bound);
+    problem.SetParameterUpperBound(&p->dip, 0, bound);
+  } else {
+    problem.SetParameterBlockConstant(&p->dip);
+  }
+  ceres::Solver::Options solver;
+  solver.max_num_iterations = options.max_iterations;
+  solver.num_threads = options.num_threads;
+  solver.function_tolerance = kFunctionTolerance;
+  solver.gradient_tolerance = kGradientTolerance;
+  solver.parameter_tolerance = kParameterTolerance;
+  solver.linear_solver_type = ceres::DENSE_QR;
+  solver.logging_type = ceres::SILENT;
+  Solve out;
+  ceres::Solve(solver, &problem, &out.summary);
+  if (want_covariance && out.summary.termination_type == ceres::CONVERGENCE) {
+    out.covariance_ok =
+        parameter_covariance(&problem, p, dip_free, options.num_threads, &out.covariance);
+  }
+  return out;
+}
+
+// The heading of h about down, in the body frame: the angle of h's horizontal part from
+// the horizontal part of the body's x axis (y when down is along x).
+double body_heading(const Eigen::Vector3d& h, const Eigen::Vector3d& down) {
+  Eigen::Vector3d reference = Eigen::Vector3d::UnitX();
+  if (std::abs(down.x()) > 0.9) reference = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d e1 = (reference - reference.dot(down) * down).normalized();
+  const Eigen::Vector3d e2 = down.cross(e1);
+  return std::atan2(h.dot(e2), h.dot(e1));
+}
+
+Eigen::VectorXd static_headings(const Data& data, const Parameters& p) {
+  const Eigen::Matrix3d a = p.alignment() * p.soft_iron();
+  Eigen::VectorXd headings(static_cast<Eigen::Index>(data.static_index.size()));
+  for (Eigen::Index k = 0; k < headings.size(); ++k) {
+    headings(k) = body_heading(a * (data.raw.col(data.static_index[k]) - p.offset),
+                               data.down.col(k));
+  }
+  return headings;
+}
+
+double wrap_to_pi(double angle) { return std::remainder(angle, 2.0 * kPi); }
+
+// p moved along tangent direction k (gravity_fit.h's order) by step.
+Parameters perturbed(const Parameters& p, int k, double step) {
+  Parameters q = p;
+  if (k < 3) {
+    q.offset(k) += step;
+  } else if (k < 9) {
+    q.upper(k - 3) += step;
+  } else if (k < 12) {
+    double delta[3] = {0.0, 0.0, 0.0};
+    delta[k - 9] = 0.5 * step;  // Ceres' tangent is half the rotation vector
+    ceres::QuaternionManifold().Plus(p.rotation, delta, q.rotation);
+  } else {
+    q.dip += step;
+  }
+  return q;
+}
+
+// sqrt(mean_i J_i Sigma J_i^T) over the static samples, J_i = d heading_i / d theta by
+// central differences (the heading is smooth in theta; steps of 1e-3 standard
+// deviations keep the truncation error far below the figure).
+double predicted_heading_deg(const Data& data, const Parameters& p,
+                             const Eigen::MatrixXd& covariance) {
+  const auto n = static_cast<Eigen::Index>(data.static_index.size());
+  Eigen::MatrixXd jacobian(n, kParameters);
+  for (int k = 0; k < kParameters; ++k) {
+    const double sd = std::sqrt(std::max(0.0, covariance(k, k)));
+    if (!(sd > 0.0)) {
+      jacobian.col(k).setZero();
+      continue;
+    }
+    const double step = 1e-3 * sd;
+    const Eigen::VectorXd plus = static_headings(data, perturbed(p, k, step));
+    const Eigen::VectorXd minus = static_headings(data, perturbed(p, k, -step));
+    for (Eigen::Index i = 0; i < n; ++i)
+      jacobian(i, k) = wrap_to_pi(plus(i) - minus(i)) / (2.0 * step);
+  }
+  const double mean_variance =
+      (jacobian * covariance).cwiseProduct(jacobian).sum() / static_cast<double>(n);
+  return std::sqrt(std::max(0.0, mean_variance)) / kDegToRad;
+}
+
+// 1 - |mean of (cos, sin) heading|: 0 when every heading is the same, 1 when spread.
+double heading_spread(const Eigen::VectorXd& headings) {
+  if (headings.size() == 0) return 0.0;
+  const double c = headings.array().cos().mean();
+  const double s = headings.array().sin().mean();
+  return 1.0 - std::hypot(c, s);
+}
+
+std::string degrees(double radians, int digits = 2) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%.*f", digits, radians / kDegToRad);
+  return text;
+}
+
+}  // namespace
+
+bool GravityFitOptions::Validate(std::string* error) const {
+  auto fail = [error](const char* why) {
+    if (error != nullptr) *error = why;
+    return false;
+  };
+  if (!(gravity_mps2 > 0.0) || !std::isfinite(gravity_mps2))
+    return fail("gravity must be positive and finite");
+  if (!(static_accel_tolerance_mps2 > 0.0) || !(static_rate_tolerance_radps > 0.0))
+    return fail("the static tolerances must be positive");
+  if (!std::isnan(known_inclination_deg) &&
+      !(known_inclination_deg >= -90.0 && known_inclination_deg <= 90.0))
+    return fail("the known inclination must lie in [-90, 90] degrees");
+  if (!(max_abs_dip_deg > 0.0 && max_abs_dip_deg < 90.0))
+    return fail("max_abs_dip_deg must lie in (0, 90)");
+  if (!(mag_noise_sigma >= 0.0) || !(accel_noise_mps2 >= 0.0) ||
+      !std::isfinite(mag_noise_sigma) || !std::isfinite(accel_noise_mps2))
+    return fail("the noise levels must be finite and non-negative");
+  if (!(consistency_sigmas > 0.0)) return fail("consistency_sigmas must be positive");
+  if (!(min_dip_excess >= 0.0)) return fail("min_dip_excess must be non-negative");
+  if (!(max_misalignment_deg > 0.0 && max_misalignment_deg <= 180.0))
+    return fail("max_misalignment_deg must lie in (0, 180]");
+  if (min_static_samples < 1) return fail("min_static_samples must be at least 1");
+  if (!(min_heading_spread >= 0.0 && min_heading_spread < 1.0))
+    return fail("min_heading_spread must lie in [0, 1)");
+  if (!(loss_scale > 0.0)) return fail("the loss scale must be positive");
+  if (max_iterations < 1 || num_threads < 1)
+    return fail("max_iterations and num_threads must be at least 1");
+  return true;
+}
+
+const char* to_string(GravityFitStatus status) {
+  switch (status) {
+    case GravityFitStatus::kOk:
+      return "ok";
+    case GravityFitStatus::kInvalidInput:
+      return "invalid input";
+    case GravityFitStatus::kTooFewStatic:
+      return "too few static samples";
+    case GravityFitStatus::kNoConvergence:
+      return "no convergence";
+    case GravityFitStatus::kDegenerate:
+      return "degenerate";
+    case GravityFitStatus::kPoorlyDetermined:
+      return "poorly determined";
+    case GravityFitStatus::kInconsistent:
+      return "dip inconsistent";
+  }
+  return "unknown";
+}
+
+std::string GravityFitResult::BriefReport() const {
+  const Eigen::AngleAxisd misalignment(alignment);
+  char text[256];
+  std::snprintf(text, sizeof(text),
+                "gravity fit: %s, %lld static samples, dip %s deg%s, misalignment %s "
+                "deg, dip chi2 %.2f, predicted heading error %.3f deg",
+                to_string(status), static_cast<long long>(static_samples),
+                degrees(dip_rad).c_str(), dip_fixed ? " (given)" : "",
+                degrees(misalignment.angle()).c_str(), dip_chi2,
+                predicted_heading_error_deg);
+  return message.empty() ? text : std::string(text) + ": " + message;
+}
+
+std::vector<bool> static_samples(const Eigen::Ref<const Eigen::Matrix3Xd>& accel,
+                                 const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
+                                 const GravityFitOptions& options) {
+  std::vector<bool> is_static(static_cast<std::size_t>(accel.cols()), false);
+  const bool has_gyro = gyro.cols() == accel.cols() && gyro.cols() > 0;
+  for (Eigen::Index i = 0; i < accel.cols(); ++i) {
+    if (!accel.col(i).allFinite()) continue;
+    if (std::abs(accel.col(i).norm() - options.gravity_mps2) >=
+        options.static_accel_tolerance_mps2)
+      continue;
+    if (has_gyro && !(gyro.col(i).norm() < options.static_rate_tolerance_radps)) continue;
+    is_static[static_cast<std::size_t>(i)] = true;
+  }
+  return is_static;
+}
+
+double second_difference_sigma(const Eigen::Ref<const Eigen::Matrix3Xd>& series,
+                               const std::vector<bool>& keep) {
+  auto kept = [&](Eigen::Index i) {
+    return (keep.empty() || keep[static_cast<std::size_t>(i)]) &&
+           series.col(i).allFinite();
+  };
+  std::vector<double> squares;
+  for (Eigen::Index i = 1; i + 1 < series.cols(); ++i) {
+    if (!kept(i - 1) || !kept(i) || !kept(i + 1)) continue;
+    squares.push_back(
+        (series.col(i + 1) - 2.0 * series.col(i) + series.col(i - 1)).squaredNorm());
+  }
+  if (squares.empty()) return 0.0;
+  const auto middle = squares.begin() + static_cast<std::ptrdiff_t>(squares.size() / 2);
+  std::nth_element(squares.begin(), middle, squares.end());
+  return std::sqrt(*middle / (6.0 * kChiSquare3Median));
+}
+
+namespace {
+
+// The input checks of fit_with_gravity(); an empty string when they pass.
+std::string input_error(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                        const Eigen::Ref<const Eigen::Matrix3Xd>& accel,
+                        const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
+                        const Eigen::Ref<const Eigen::VectorXd>& weights,
+                        const Ellipsoid& start, const GravityFitOptions& options) {
+  std::string error;
+  if (!options.Validate(&error)) return "gravity fit options: " + error;
+  if (accel.cols() != raw.cols())
+    return "the accelerometer has " + std::to_string(accel.cols()) + " samples for " +
+           std::to_string(raw.cols()) + " magnetometer samples";
+  if (gyro.cols() != 0 && gyro.cols() != raw.cols())
+    return "the gyroscope has " + std::to_string(gyro.cols()) + " samples for " +
+           std::to_string(raw.cols()) + " magnetometer samples";
+  if (weights.size() != raw.cols()) return "one weight per sample is needed";
+  if (!raw.allFinite()) return "the magnetometer samples must be finite";
+  if (!(weights.array() >= 0.0).all() || !weights.allFinite())
+    return "the weights must be finite and non-negative";
+  if (!EllipsoidProjector(start).valid()) return "the starting ellipsoid is not valid";
+  return {};
+}
+
+// The static samples' down vectors, the noise levels and the start.
+Data prepare(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+             const Eigen::Ref<const Eigen::Matrix3Xd>& accel,
+             const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
+             const Eigen::Ref<const Eigen::VectorXd>& weights,
+             const GravityFitOptions& options) {
+  Data data{raw, weights, {}, {}, {}, 0.0, 0.0};
+  const std::vector<bool> is_static = static_samples(accel, gyro, options);
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    if (is_static[static_cast<std::size_t>(i)] && weights(i) > 0.0)
+      data.static_index.push_back(i);
+  }
+  data.down.resize(3, static_cast<Eigen::Index>(data.static_index.size()));
+  for (std::size_t k = 0; k < data.static_index.size(); ++k) {
+    const Eigen::Vector3d a = accel.col(data.static_index[k]);
+    data.down.col(static_cast<Eigen::Index>(k)) = -a.normalized();
+    data.accel_norm.push_back(a.norm());
+  }
+  data.sigma_m = options.mag_noise_sigma > 0.0 ? options.mag_noise_sigma
+                                               : second_difference_sigma(raw, {});
+  data.sigma_a = options.accel_noise_mps2 > 0.0
+                     ? options.accel_noise_mps2
+                     : second_difference_sigma(accel, is_static);
+  return data;
+}
+
+Parameters start_parameters(const Data& data, const Ellipsoid& start,
+                            const GravityFitOptions& options) {
+  Parameters p;
+  p.offset = start.centre;
+  const Eigen::Matrix3d w = start.shape.inverse();
+  p.upper = upper_triangle(0.5 * (w + w.transpose()));
+  if (!std::isnan(options.known_inclination_deg)) {
+    p.dip = options.known_inclination_deg * kDegToRad;
+    return p;
+  }
+  double sum = 0.0;
+  for (std::size_t k = 0; k < data.static_index.size(); ++k) {
+    const Eigen::Vector3d h = w * (data.raw.col(data.static_index[k]) - p.offset);
+    sum += h.normalized().dot(data.down.col(static_cast<Eigen::Index>(k)));
+  }
+  const double bound = (options.max_abs_dip_deg - 1.0) * kDegToRad;
+  const double mean =
+      sum / static_cast<double>(std::max<std::size_t>(1, data.static_index.size()));
+  p.dip = std::clamp(std::asin(std::clamp(mean, -1.0, 1.0)), -bound, bound);
+  return p;
+}
+
+void set_status(GravityFitStatus status, std::string message, GravityFitResult* result) {
+  result->status = status;
+  result->message = std::move(message);
+  result->dip_consistent = status == GravityFitStatus::kOk;
+}
+
+// The estimate's figures and the guard's verdict, after the second solve.
+void judge(const Data& data, const Parameters& p, const Solve& last,
+           const GravityFitOptions& options, GravityFitResult* result) {
+  const Sigmas sigmas = predicted_sigmas(data, p);
+  const Eigen::VectorXd d = dip_residuals(data, p);
+  result->dip_chi2 = (d.array() / sigmas.dip.array()).square().mean();
+  result->dip_residual_rms = std::sqrt(d.squaredNorm() / static_cast<double>(d.size()));
+  result->dip_predicted_rms =
+      std::sqrt(sigmas.dip.squaredNorm() / static_cast<double>(d.size()));
+  const Eigen::Matrix3d w = p.soft_iron();
+  result->magnitude_residual_rms =
+      std::sqrt(((w * (data.raw.colwise() - p.offset)).colwise().norm().array() - 1.0)
+                    .square()
+                    .mean());
+  result->heading_spread = heading_spread(static_headings(data, p));
+  if (last.summary.termination_type != ceres::CONVERGENCE) {
+    set_status(GravityFitStatus::kNoConvergence,
+               "the joint fit did not converge (" + last.summary.message + ")", result);
+    return;
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(w);
+  if (!(eigen.eigenvalues().minCoeff() > 0.0)) {
+    set_status(GravityFitStatus::kDegenerate,
+               "the joint fit's soft iron is not positive definite", result);
+    return;
+  }
+  const double bound = options.max_abs_dip_deg * kDegToRad;
+  if (!result->dip_fixed && std::abs(p.dip) > bound - kBoundMargin) {
+    set_status(GravityFitStatus::kDegenerate,
+               "the dip ran to its bound of +-" + degrees(bound, 0) +
+                   " deg: the fit collapsed the horizontal field onto gravity (give "
+                   "the inclination, or calibrate from the magnitude alone)",
+               result);
+    return;
+  }
+  const double turned = Eigen::AngleAxisd(p.alignment()).angle();
+  if (turned > options.max_misalignment_deg * kDegToRad) {
+    set_status(GravityFitStatus::kDegenerate,
+               "the joint fit turned the magnetometer's frame by " + degrees(turned, 1) +
+                   " deg against the accelerometer's (more than " +
+                   degrees(options.max_misalignment_deg * kDegToRad, 0) +
+                   "): a false minimum; calibrate from the magnitude alone",
+               result);
+    return;
+  }
+  if (result->heading_spread < options.min_heading_spread) {
+    set_status(GravityFitStatus::kDegenerate,
+               "the static samples' headings do not turn (circular variance " +
+                   std::to_string(result->heading_spread) +
+                   "): turn the device through more headings while it is still",
+               result);
+    return;
+  }
+  if (!last.covariance_ok) {
+    set_status(GravityFitStatus::kPoorlyDetermined,
+               "the joint fit's information matrix is singular: the samples do not "
+               "determine the alignment",
+               result);
+    return;
+  }
+  result->covariance = last.covariance;
+  result->predicted_heading_error_deg = predicted_heading_deg(data, p, last.covariance);
+  const double limit = 1.0 + std::max(options.min_dip_excess,
+                                      options.consistency_sigmas *
+                                          std::sqrt(2.0 / static_cast<double>(d.size())));
+  if (result->dip_chi2 > limit) {
+    char text[320];
+    std::snprintf(text, sizeof(text),
+                  "the dip residual is %.2fx its predicted noise (chi2 %.2f > %.2f): the "
+                  "angle between the field and gravity varies over the log (a field "
+                  "varying with position, nearby iron, or motion while taken as still); "
+                  "use the magnitude-only fit",
+                  std::sqrt(result->dip_chi2), result->dip_chi2, limit);
+    set_status(GravityFitStatus::kInconsistent, text, result);
+    return;
+  }
+  set_status(GravityFitStatus::kOk, "", result);
+}
+
+}  // namespace
+
+GravityFitResult fit_with_gravity(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                                  const Eigen::Ref<const Eigen::Matrix3Xd>& accel,
+                                  const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
+                                  const Eigen::Ref<const Eigen::VectorXd>& weights,
+                                  const Ellipsoid& start,
+                                  const GravityFitOptions& options) {
+  GravityFitResult result;
+  const std::string error = input_error(raw, accel, gyro, weights, start, options);
+  if (!error.empty()) {
+    set_status(GravityFitStatus::kInvalidInput, error, &result);
+    return result;
+  }
+  const Data data = prepare(raw, accel, gyro, weights, options);
+  result.static_samples = static_cast<std::int64_t>(data.static_index.size());
+  result.mag_noise_sigma = data.sigma_m;
+  result.accel_noise_mps2 = data.sigma_a;
+  if (result.static_samples < options.min_static_samples) {
+    set_status(GravityFitStatus::kTooFewStatic,
+               std::to_string(result.static_samples) + " static samples (need " +
+                   std::to_string(options.min_static_samples) +
+                   "): hold the device still (|a| within " +
+                   std::to_string(options.static_accel_tolerance_mps2) +
+                   " m/s^2 of g) at several headings",
+               &result);
+    return result;
+  }
+  if (!(data.sigma_m > 0.0) || !(data.sigma_a > 0.0)) {
+    set_status(GravityFitStatus::kInvalidInput,
+               "the sensor noise could not be estimated: give it", &result);
+    return result;
+  }
+  result.dip_fixed = !std::isnan(options.known_inclination_deg);
+  Parameters p = start_parameters(data, start, options);
+  // The bias terms c_i at the start: O(sigma^2), their change with W is far below it.
+  const Solve last =
+      solve(data, predicted_sigmas(data, p), options, !result.dip_fixed, true, &p);
+  result.iterations = static_cast<int>(last.summary.iterations.size()) - 1;
+  result.report = last.summary.BriefReport();
+  result.offset = p.offset;
+  result.soft_iron = p.soft_iron();
+  result.alignment = p.alignment();
+  result.dip_rad = p.dip;
+  judge(data, p, last, options, &result);
+  return result;
+}
+
+}  // namespace magcal::internal

@@ -18,3 +18,11 @@ add_executable(gravity_benchmark gravity_benchmark.cc)
 target_link_libraries(gravity_benchmark PRIVATE magcal::magcal benchmark::benchmark)
 target_include_directories(gravity_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_features(gravity_benchmark PRIVATE cxx_std_17)
+
+# Issue 13 on BROAD trial 02's level half (recorded and homogeneous field).
+if(TARGET magcal_eval_support)
+  add_executable(gravity_real_trial gravity_real_trial.cc)
+  target_link_libraries(gravity_real_trial PRIVATE magcal_eval_support)
+  target_include_directories(gravity_real_trial PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_compile_features(gravity_real_trial PRIVATE cxx_std_17)
+endif()

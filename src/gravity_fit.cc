@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "ceres_loss.h"
 #include "gravity_residuals.h"
 
 namespace magcal::internal {
@@ -94,17 +95,6 @@ Eigen::VectorXd dip_residuals(const Data& data, const Parameters& p) {
     d(k) = h.normalized().dot(data.down.col(k)) - std::sin(p.dip);
   }
   return d;
-}
-
-std::unique_ptr<ceres::LossFunction> make_loss(Loss loss, double scale) {
-  switch (loss) {
-    case Loss::kHuber:
-      return std::make_unique<ceres::HuberLoss>(scale);
-    case Loss::kCauchy:
-      return std::make_unique<ceres::CauchyLoss>(scale);
-    default:
-      return nullptr;
-  }
 }
 
 struct Solve {

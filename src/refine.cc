@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "ceres_loss.h"
+
 namespace magcal::internal {
 namespace {
 
@@ -27,17 +29,6 @@ constexpr Eigen::Index kChunk = 1024;
 // leave 0.12 at N = 14326).
 constexpr double kGradientTolerance = 1e-14;
 constexpr double kParameterTolerance = 1e-12;
-
-std::unique_ptr<ceres::LossFunction> make_loss(Loss loss, double scale) {
-  switch (loss) {
-    case Loss::kHuber:
-      return std::make_unique<ceres::HuberLoss>(scale);
-    case Loss::kCauchy:
-      return std::make_unique<ceres::CauchyLoss>(scale);
-    default:
-      return nullptr;
-  }
-}
 
 // Robustified residual of one sample: r~ = sign(d) sqrt(rho(d^2)), so that 0.5 sum r~^2
 // is the robust objective, and dr~/dd = rho'(d^2) |d| / sqrt(rho(d^2)) (-> 1 at d = 0).

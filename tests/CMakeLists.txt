@@ -173,6 +173,18 @@ if(TARGET magcal_sim)
   add_dependencies(magcal_sim_pty_test magcal_sim)
 endif()
 
+# magcal_log's live status on a terminal of 80 x 24 (tmux): at most 3 status lines on the
+# screen after 10 s (tests/magcal_log_tty_test.py, about 11 s). Skips (77) without tmux
+# except under CI=true: scripts/lib/common.sh installs it.
+if(TARGET magcal_log AND TARGET magcal_sim AND Python3_Interpreter_FOUND)
+  add_test(NAME magcal_log_tty
+           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/magcal_log_tty_test.py
+                   --log $<TARGET_FILE:magcal_log> --sim $<TARGET_FILE:magcal_sim>
+                   --work ${CMAKE_CURRENT_BINARY_DIR}/magcal_log_tty)
+  set_tests_properties(magcal_log_tty PROPERTIES LABELS slow SKIP_RETURN_CODE 77
+                       TIMEOUT 120)
+endif()
+
 # magcal_log's live status words; --web's server in process (refusals, stream, save).
 if(TARGET magcal_log_core)
   magcal_add_test(status_words_test SOURCES status_words_test.cc LIBRARIES magcal_log_core)

@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -404,18 +405,51 @@ TEST(MagcalLog, LiveStatusLineOnATerminal) {
   session.device().signal(SIGTERM);
   session.wait_device();
   const std::string err = session.logger_stderr();
-  // Redrawn in place (carriage return, erase line) a few times a second.
+  // Redrawn in place a few times a second: back to the area's first line (carriage
+  // return, cursor up), erase to the end of the screen, the lines.
   std::size_t redraws = 0;
-  for (std::size_t at = err.find("\r\033[K"); at != std::string::npos;
-       at = err.find("\r\033[K", at + 1)) {
+  for (std::size_t at = err.find("\033[J"); at != std::string::npos;
+       at = err.find("\033[J", at + 1)) {
     ++redraws;
   }
   EXPECT_GE(redraws, 3u) << err;
+  EXPECT_NE(err.find("\r\033[A"), std::string::npos) << err;
+  EXPECT_NE(err.find("elapsed 0:0"), std::string::npos) << err;
   EXPECT_NE(err.find(" samples  "), std::string::npos) << err;
-  EXPECT_NE(err.find(" Hz  lost 0  bad 0  coverage "), std::string::npos) << err;
+  EXPECT_NE(err.find(" Hz  lost 0  bad 0\ncoverage ["), std::string::npos) << err;
+  EXPECT_NE(err.find(" % of 90 %"), std::string::npos) << err;
   EXPECT_NE(testing::read_file(session.dir / "out.csv")
                 .find("t_s,mag_x_uT,mag_y_uT,mag_z_uT,seq"),
             std::string::npos);
+}
+
+// The coverage shown never goes back while the samples are all kept: every redraw's
+// figure is at least the one before, whatever the live fit does to the centre. (The
+// figure-eight at 100 Hz is the case seen: each new centre moved directions to other
+// cells, and the figure recomputed each time went 15, 21, 16, 18, 22, 19 %: six steps
+// back in 31 redraws.)
+TEST(MagcalLog, CoverageShownNeverGoesBack) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "100", "--trajectory", "figure-eight"}));
+  EXPECT_EQ(session.run_logger(
+                {"-o", session.dir / "out.csv", "--duration", "8", "--status", "tty"}),
+            kExitOk);
+  session.device().signal(SIGTERM);
+  session.wait_device();
+  const std::string err = session.logger_stderr();
+  std::vector<int> shown;
+  for (std::size_t at = err.find("] "); at != std::string::npos;
+       at = err.find("] ", at + 1)) {
+    int percent = -1;
+    if (std::sscanf(err.c_str() + at, "] %d %% of", &percent) == 1) {
+      shown.push_back(percent);
+    }
+  }
+  ASSERT_GE(shown.size(), 10u) << err;
+  for (std::size_t i = 1; i < shown.size(); ++i) {
+    EXPECT_GE(shown[i], shown[i - 1]) << "redraw " << i;
+  }
+  EXPECT_GT(shown.back(), 10) << "8 s of a figure-eight";
 }
 
 TEST(MagcalLog, UntilCoverageStops) {

@@ -2,7 +2,7 @@
 # the pieces directly; main.cc parses flags and runs the three steps, summary.cc
 # reports the end of the session.
 add_library(magcal_log_core STATIC logger.cc monitor.cc serial_port.cc status_words.cc
-            calibration_output.cc device_fit.cc)
+            hint_words.cc calibration_output.cc device_fit.cc)
 target_sources(magcal_log_core PRIVATE csv_writer.cc inertial.cc)
 target_include_directories(magcal_log_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magcal_log_core PUBLIC magcal::magcal magcal_apps_common)

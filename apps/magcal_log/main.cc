@@ -112,7 +112,7 @@ void add_flags(CLI::App* app, Flags* flags) {
                   "unknown");
   app->add_flag("-v,--verbose", flags->verbose, "Show every bad line and sequence gap");
   app->add_option("--status", flags->status,
-                  "Status on stderr: auto (a live line on a terminal, else a plain line "
+                  "Status on stderr: auto (a live area on a terminal, else a plain line "
                   "every 5 s), tty, plain or none")
       ->check(CLI::IsMember({"auto", "tty", "plain", "none"}))
       ->capture_default_str();

@@ -1,5 +1,6 @@
 #include "monitor.h"
 
+#include <sys/ioctl.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -16,6 +17,7 @@ Monitor::Monitor(MonitorOptions options) : options_(std::move(options)) {}
 Monitor::~Monitor() { stop(); }
 
 void Monitor::start() {
+  start_ = Clock::now();
   next_fit_ = Clock::now();
   next_coverage_ = Clock::now();
   thread_ = std::thread([this] { run(); });
@@ -82,8 +84,18 @@ void Monitor::update_coverage() {
   const Calibration* calibration =
       fit_.has_value() && fit_->ok() ? &fit_->calibration : nullptr;
   coverage_ = coverage_of(raw, calibration, options_.coverage);
-  coverage_percent_ = 100.0 * coverage_.fraction;
-  coverage_hint_ = coverage_.hints.empty() ? "" : coverage_.hints.front();
+  // The figure shown never goes back: a new centre (the live fit's, or a robust centre
+  // that moved) moves some directions to other cells, but no sample is ever dropped, so
+  // the sphere the device has been turned through only grows. The best figure so far is
+  // the one shown and the one --until-coverage compares.
+  coverage_percent_ = std::max(coverage_percent_, 100.0 * coverage_.fraction);
+  std::vector<bool> covered(coverage_.counts.size());
+  for (std::size_t i = 0; i < covered.size(); ++i) {
+    covered[i] = coverage_.counts[i] >= options_.coverage.min_samples_per_cell;
+  }
+  coverage_hint_ =
+      hint_hold_.update(raw.cols() == 0 ? "" : hint_words(covered),
+                        std::chrono::duration<double>(Clock::now() - start_).count());
   if (options_.until_coverage_percent > 0.0 &&
       coverage_percent_ >= options_.until_coverage_percent && !coverage_reached_) {
     coverage_reached_ = true;
@@ -122,6 +134,7 @@ void Monitor::update_fit() {
 LiveFigures Monitor::figures() const {
   LiveFigures figures;
   figures.counts = shown_counts_;
+  figures.elapsed_s = std::chrono::duration<double>(Clock::now() - start_).count();
   figures.rate_hz = rate_hz_;
   figures.coverage_percent = coverage_percent_;
   figures.until_coverage_percent = options_.until_coverage_percent;
@@ -147,8 +160,36 @@ void Monitor::publish() {
   published_ = all_.size();
 }
 
+namespace {
+
+// Columns of the terminal on stderr; 80 when it does not say.
+int terminal_columns() {
+  winsize size{};
+  if (ioctl(STDERR_FILENO, TIOCGWINSZ, &size) == 0 && size.ws_col > 0) return size.ws_col;
+  return 80;
+}
+
+}  // namespace
+
+std::string Monitor::erase_area() {
+  if (area_lines_ == 0) return "";
+  std::string text = "\r";
+  for (int i = 1; i < area_lines_; ++i) text += "\033[A";  // up to the area's first line
+  area_lines_ = 0;
+  return text + "\033[J";  // erase from there to the end of the screen
+}
+
+void Monitor::draw_area() {
+  std::string text = erase_area();
+  const std::vector<std::string> lines =
+      status_words(figures()).terminal_lines(terminal_columns());
+  for (std::size_t i = 0; i < lines.size(); ++i) text += (i > 0 ? "\n" : "") + lines[i];
+  write_stderr(text);
+  area_lines_ = static_cast<int>(lines.size());
+}
+
 void Monitor::run() {
-  const auto start = Clock::now();
+  const auto start = start_;
   auto next_draw = start + std::chrono::duration_cast<Clock::duration>(
                                std::chrono::duration<double>(options_.tty_period_s));
   auto next_plain = start + std::chrono::duration_cast<Clock::duration>(
@@ -172,10 +213,9 @@ void Monitor::run() {
     all_.insert(all_.end(), incoming.begin(), incoming.end());
 
     if (!messages.empty()) {
-      std::string text = status_drawn_ ? "\r\033[K" : "";
+      std::string text = erase_area();
       for (const std::string& message : messages) text += prefix + message + "\n";
       write_stderr(text);
-      status_drawn_ = false;
     }
     const auto now = Clock::now();
     if (now < next_draw && !stopping) continue;
@@ -203,8 +243,7 @@ void Monitor::run() {
     publish();
 
     if (options_.style == StatusStyle::kTty) {
-      write_stderr("\r\033[K" + status_words(figures()).line());
-      status_drawn_ = true;
+      draw_area();
     } else if (options_.style == StatusStyle::kPlain && Clock::now() >= next_plain) {
       const double since_start_s =
           std::chrono::duration<double>(Clock::now() - start).count();
@@ -215,8 +254,7 @@ void Monitor::run() {
                              std::chrono::duration<double>(options_.plain_period_s));
     }
   }
-  if (status_drawn_) write_stderr("\r\033[K");
-  status_drawn_ = false;
+  write_stderr(erase_area());
 }
 
 }  // namespace magcal::logger

@@ -19,6 +19,7 @@
 #include <utility>
 #include <vector>
 
+#include "hint_words.h"
 #include "logger.h"
 #include "magcal/coverage.h"
 #include "magcal/fit.h"
@@ -42,7 +43,8 @@ struct LiveSnapshot {
 };
 
 enum class StatusStyle {
-  kTty,    // one line redrawn in place ("\r", erase to end of line)
+  kTty,    // an area of up to three lines redrawn in place (cursor up, erase below),
+           // each cut to the terminal's width
   kPlain,  // a line of its own every plain_period_s
   kNone,   // device messages and --verbose reports only
 };
@@ -112,6 +114,10 @@ class Monitor {
   LiveFigures figures() const;
   void publish();
   void write_stderr(const std::string& text);
+  // The escapes that erase the status area drawn last (none when none is), so that the
+  // next text starts where its first line did.
+  std::string erase_area();
+  void draw_area();
 
   MonitorOptions options_;
   std::thread thread_;
@@ -137,7 +143,9 @@ class Monitor {
   Clock::time_point next_coverage_;
   std::deque<std::pair<Clock::time_point, std::int64_t>> rate_history_;
   double rate_hz_ = 0.0;
-  bool status_drawn_ = false;
+  int area_lines_ = 0;  // lines of the status area on the terminal now
+  HintHold hint_hold_;
+  Clock::time_point start_ = Clock::now();
   std::atomic<bool> coverage_reached_{false};
 };
 

@@ -5,6 +5,7 @@
 #define MAGCAL_APPS_MAGCAL_LOG_STATUS_WORDS_H_
 
 #include <string>
+#include <vector>
 
 #include "logger.h"
 #include "magcal/fit.h"
@@ -19,21 +20,25 @@ inline constexpr double kCoverageGoalPercent = 90.0;
 // What the monitor knows at a status update.
 struct LiveFigures {
   LineCounts counts;
+  double elapsed_s = 0.0;               // since the session started
   double rate_hz = 0.0;                 // samples per second over the last two seconds
   double coverage_percent = 0.0;        // of the sphere's cells (coverage.h)
   double until_coverage_percent = 0.0;  // --until-coverage, %; 0 when not given
-  std::string coverage_hint;            // the first coverage hint; "" when none
+  std::string coverage_hint;            // hint_words.h's, held; "" when none
   const FitSummary* fit = nullptr;      // the latest live fit; null before the first
   std::string units;                    // of the samples, e.g. "uT"; may be empty
 };
 
 // Each figure as the status shows it; a field is "" when it has nothing to show.
 struct StatusWords {
+  std::string elapsed;   // "elapsed 1:05"
   std::string samples;   // "1234 samples"
   std::string rate;      // "98.5 Hz"
   std::string lost;      // "lost 0": samples missing from the framed sequence
   std::string bad;       // "bad 2": lines that were not samples
   std::string coverage;  // "coverage 45 % of 90 %": covered, and the target
+  std::string bar;       // "[#########---------|-]": the same as a bar, the target
+                         // marked '|' (the terminal's)
   std::string rms;       // "rms 0.31 uT": the live fit's residual
   std::string heading;   // "heading 0.07 deg": its predicted heading error
   std::string fit;       // "fit: ill-conditioned": a live fit without figures
@@ -45,6 +50,13 @@ struct StatusWords {
   // The terminal's status line: the words in the order above, two spaces apart, the
   // hint in parentheses.
   std::string line() const;
+  // The terminal's status area, redrawn in place: at most three lines, each cut to
+  // fit `columns` - 1 (no line wraps); the motion word ends the first line, the device
+  // word (--device-fit) starts the third:
+  //   elapsed 0:12  1234 samples  98.5 Hz  lost 0  bad 0
+  //   coverage [#########---------|-] 45 % of 90 %  rms 0.31 uT  heading 0.07 deg
+  //   next: turn it upside down
+  std::vector<std::string> terminal_lines(int columns) const;
 };
 
 // The words for `figures`.

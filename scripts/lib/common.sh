@@ -18,6 +18,7 @@ MAGCAL_PACKAGES_TEST=(
   gcc-arm-none-eabi libnewlib-arm-none-eabi binutils-arm-none-eabi qemu-system-arm
   clang libclang-rt-14-dev python3
   chromium chromium-driver python3-selenium python3-pil  # magcal_log --web's browser test
+  tmux  # magcal_log's live status on a terminal of 80 x 24 (tests/magcal_log_tty_test.py)
 )
 
 log() { printf '\033[1m==> %s\033[0m\n' "$*" >&2; }

@@ -195,10 +195,22 @@ def check_status_words(driver, err_path):
     pattern = (r"\d+ samples  \d+\.\d Hz  lost \d+  bad \d+  coverage \d+ % of 90 %"
                r"  rms \d+\.\d\d  heading \d+\.\d\d deg(  \(.+\))?")
     check(re.fullmatch(pattern, line), f"the page's status line: {line!r}")
-    # --status tty: each redraw is "\r\033[K" and the line.
+    # --status tty: each redraw erases the area drawn before (carriage return, cursor
+    # up, "\033[J") and draws its lines: the same words, with the elapsed time first,
+    # the coverage as a bar too, the hint on a line of its own. Put back in the page's
+    # order, they must read as the page's line.
     with open(err_path) as f:
-        terminal = [part.replace("\033[K", "").strip()
-                    for part in re.split(r"[\r\n]", f.read())]
+        redraws = f.read().split("\033[J")
+    terminal = []
+    for redraw in redraws:
+        lines = [re.sub(r"\r|\033\[A", "", l) for l in redraw.split("\n")]
+        if len(lines) < 2 or not lines[0].startswith("elapsed "):
+            continue
+        words = (re.sub(r"^elapsed \d+:\d\d  ", "", lines[0]) + "  " +
+                 re.sub(r"^coverage \[[#|-]+\]", "coverage", lines[1]))
+        if len(lines) > 2 and lines[2].startswith("next: "):
+            words += f"  ({lines[2][len('next: '):]})"
+        terminal.append(words)
     check(any(re.fullmatch(pattern, l) for l in terminal),
           f"no terminal status line like the page's {line!r}: {terminal[-3:]}")
     print(f"  page: {line}")

@@ -150,7 +150,8 @@ magcal_add_test(real_data_test SOURCES real_data_test.cc)
 
 # magcal_log end to end, with magcal_sim --pty as the device.
 if(TARGET magcal_log AND TARGET magcal_sim)
-  foreach(test IN ITEMS magcal_log_test magcal_log_inertial_test magcal_log_soak_test)
+  foreach(test IN ITEMS magcal_log_test magcal_log_inertial_test magcal_log_soak_test
+               magcal_log_reconnect_test)
     if(test STREQUAL magcal_log_soak_test)
       set(labels LABELS slow)
     else()

@@ -3,7 +3,7 @@
 # reports the end of the session.
 add_library(magcal_log_core STATIC logger.cc monitor.cc serial_port.cc status_words.cc
             hint_words.cc calibration_output.cc device_fit.cc)
-target_sources(magcal_log_core PRIVATE csv_writer.cc inertial.cc)
+target_sources(magcal_log_core PRIVATE csv_writer.cc inertial.cc reconnect.cc)
 target_include_directories(magcal_log_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(magcal_log_core PUBLIC magcal::magcal magcal_apps_common)
 target_compile_options(magcal_log_core PRIVATE

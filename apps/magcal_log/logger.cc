@@ -7,9 +7,13 @@
 #include <chrono>
 #include <cstring>
 #include <ctime>
+#include <optional>
 #include <vector>
 
+#include "magcal/export.h"
 #include "monitor.h"
+#include "reconnect.h"
+#include "text.h"
 
 namespace magcal::logger {
 
@@ -183,7 +187,7 @@ class Session {
   // Handles one line; sets stop_ when --samples is reached.
   void on_line(std::string_view line, bool too_long, double time_s) {
     ++counts_.lines;
-    const bool first = counts_.lines == 1;
+    const bool first = counts_.lines == lines_at_connect_ + 1;
     magcal_sample sample{};
     const magcal_line_kind kind =
         too_long ? MAGCAL_LINE_TOO_LONG
@@ -202,7 +206,12 @@ class Session {
           std::string error;
           if (!send_command(port_fd_, 's', &error)) post(error);
         }
+        if (gap_.has_value()) {
+          csv_->write_comment(gap_comment(*gap_, &sample, elapsed()));
+          gap_.reset();
+        }
         if (sample.has_seq) {
+          last_seq_ = sample.seq;
           const std::uint32_t missing = sequence_.observe(sample.seq);
           if (missing > 0 && options_.verbose) {
             report("line " + std::to_string(counts_.lines) + ": sequence gap, " +
@@ -323,6 +332,43 @@ class Session {
   }
   void end_await() { stop_ = true; }
 
+  // --reconnect: the port hung up (`why`); the gap's comment waits for the first sample
+  // after the reopen, or the end.
+  void hung_up(const std::string& why) {
+    gap_ = Gap{elapsed(), utc_now_iso8601(), why, std::nullopt, last_seq_};
+    post(why + ": waiting for the port to come back (--reconnect; Ctrl-C stops)");
+  }
+  void reopened(int port_fd) {
+    port_fd_ = port_fd;
+    gap_->back_s = elapsed();
+    lines_at_connect_ = counts_.lines;  // its first line may be the tail of one
+    ++counts_.reconnects;
+    post(magcal_apps::format("port reopened after %.1f s; appending to ",
+                             *gap_->back_s - gap_->gone_s) +
+         csv_->path());
+  }
+  void notice(const std::string& text) { post(text); }
+  // At the end: the comment of a gap no sample followed.
+  void close_gap() {
+    if (gap_.has_value()) csv_->write_comment(gap_comment(*gap_, nullptr, elapsed()));
+    gap_.reset();
+  }
+
+  // The end in *result: the last counts published, the reason (a write error first), the
+  // counts, the clock, the device's answers.
+  void finish(LoggerResult* result) {
+    publish();
+    if (csv_->failed()) request_stop(StopReason::kWriteError);
+    result->reason = reason_;
+    if (reason_ == StopReason::kWriteError && result->message.empty()) {
+      result->message = "writing " + csv_->path() + " failed";
+    }
+    result->counts = counts_;
+    result->elapsed_s = elapsed();
+    result->device = device_;
+    result->device_tail = std::move(device_tail_);
+  }
+
  private:
   // A sample to the CSV, with the accelerometer and gyroscope of its $IMU line if any.
   void log_sample(double time_s, const magcal_sample& sample) {
@@ -352,7 +398,40 @@ class Session {
   std::vector<Eigen::Vector3f> device_tail_;
   InertialPairing pairing_;
   MotionTracker motion_;
+  std::optional<Gap> gap_;                 // --reconnect: the gap not yet marked
+  std::optional<std::uint32_t> last_seq_;  // of the last framed sample
+  std::int64_t lines_at_connect_ = 0;      // lines received before this connection
 };
+
+// --reconnect after a hang-up (`why`): waits for the port (reconnect.h). True when it
+// was reopened, *port_fd the new descriptor; false with the session's stop reason set
+// (a signal, --duration).
+bool reconnect(const std::string& why, int wake_fd,
+               const volatile std::sig_atomic_t* signal_received,
+               const LoggerOptions& options, Session* session, LineSplitter* splitter,
+               int* port_fd) {
+  session->on_unterminated(splitter->pending(), splitter->pending_bytes());
+  *splitter = LineSplitter();
+  session->hung_up(why);
+  session->publish();
+  StopReason reason = StopReason::kHangUp;
+  const int fd = wait_for_port(
+      options.reopen, wake_fd, signal_received, options.duration_s,
+      options.reconnect_retry_s, [session] { return session->elapsed(); },
+      [session](const std::string& error) {
+        session->notice("waiting: " + error);
+        session->publish();
+      },
+      &reason);
+  if (fd < 0) {
+    session->request_stop(reason);
+    return false;
+  }
+  *port_fd = fd;
+  session->reopened(fd);
+  session->publish();
+  return true;
+}
 
 // --device-fit after a stop we chose (not a hang-up or an error): the bytes left unread
 // at the stop, then the device's answers (await_device_answers). False when the device
@@ -463,6 +542,14 @@ LoggerResult run_logger(int port_fd, int wake_fd,
     }
     if (ready > 0 && (fds[0].revents & (POLLIN | POLLHUP | POLLERR))) {
       if (!read_available()) {
+        if (!session.stop() && options.reopen) {  // a hang-up, not a read error
+          if (reconnect(result.message, wake_fd, signal_received, options, &session,
+                        &splitter, &port_fd)) {
+            result.message.clear();  // the hang-up is a comment in the CSV now
+            continue;
+          }
+          break;  // a signal or --duration while waiting
+        }
         port_done = true;
         session.request_stop(StopReason::kHangUp);
         break;
@@ -479,21 +566,13 @@ LoggerResult run_logger(int port_fd, int wake_fd,
                     &result)) {
     port_done = true;
   }
+  session.close_gap();
   if (port_done) {
     // The device went away in the middle of a line. (A stop we chose, a signal or a
     // limit, cuts no line on the wire: an unfinished one then is simply not logged.)
     session.on_unterminated(splitter.pending(), splitter.pending_bytes());
   }
-  session.publish();
-  if (csv->failed()) session.request_stop(StopReason::kWriteError);
-  result.reason = session.reason();
-  if (result.reason == StopReason::kWriteError && result.message.empty()) {
-    result.message = "writing " + csv->path() + " failed";
-  }
-  result.counts = session.counts();
-  result.elapsed_s = session.elapsed();
-  result.device = session.device();
-  result.device_tail = std::move(session.device_tail());
+  session.finish(&result);
   return result;
 }
 

@@ -95,6 +95,7 @@ struct LineCounts {
   std::int64_t seq_gaps = 0;      // gaps in the framed sequence
   std::int64_t seq_restarts = 0;  // backward or repeated sequence numbers
   std::int64_t bytes = 0;         // bytes received
+  std::int64_t reconnects = 0;    // --reconnect: times the port was reopened
   // The device's latest on-device calibration progress ($CALP, --device-fit): samples
   // it fitted and coverage cells covered of all; device_samples -1 before the first.
   std::int64_t device_samples = -1;
@@ -190,6 +191,11 @@ struct LoggerOptions {
   // so this only bounds the wait for a device that never answers (protocol 1).
   bool device_fit = false;
   double device_timeout_s = 20.0;
+  // --reconnect (reconnect.h): on a hang-up, reopen the port with this (its descriptor,
+  // or -1 and why) every reconnect_retry_s until it works or the session stops; empty:
+  // a hang-up ends the session.
+  std::function<int(std::string* error)> reopen;
+  double reconnect_retry_s = 0.2;
 };
 
 enum class StopReason {

@@ -18,7 +18,7 @@
 //      refused its fit or did not answer (the CSV is complete); before 4, since a
 //      script asking for a fit must learn that it has no calibration
 //   4  the device hung up (EOF, EIO: unplugged?) or a read failed; every complete line
-//      received before that is in the CSV
+//      received before that is in the CSV (with --reconnect a hang-up is waited out)
 //   1  no sample was received (wrong port or baud rate?)
 //   0  stopped by --samples, --duration, --until-coverage, Ctrl-C, SIGTERM or SIGHUP
 #include <arpa/inet.h>
@@ -80,6 +80,7 @@ struct Flags {
   int web_port = -1;  // --web; -1 when not given
   std::string web_bind = "127.0.0.1";
   bool device_fit = false;
+  bool reconnect = false;
 };
 
 // What the flags give the fit: the options and the --field units ("" when none).
@@ -118,6 +119,10 @@ void add_flags(CLI::App* app, Flags* flags) {
       ->capture_default_str();
   app->add_option("--summary-json", flags->summary_json,
                   "Also write the final counts as JSON to this file");
+  app->add_flag("--reconnect", flags->reconnect,
+                "When the device hangs up, wait for the port to come back by its path "
+                "(give a /dev/serial/by-id/ link), reopen it and append to the same CSV; "
+                "a comment line marks each gap with its time and lost samples");
   app->add_flag("--device-fit", flags->device_fit,
                 "Run the device's own calibration (protocol 2: 's' once samples arrive, "
                 "'e' at the stop), show its progress, read its calibration back ('g') "
@@ -184,6 +189,12 @@ std::optional<int> check_web_flags(const CLI::App& app, const Flags& flags) {
 // fills in the --fit defaults. Returns the exit code of a usage error.
 std::optional<int> check_flags(const CLI::App& app, Flags* flags, FitConfig* fit) {
   using magcal_apps::flag_error;
+  if (flags->reconnect && flags->device_fit) {
+    return usage_error(
+        "--reconnect cannot be used with --device-fit: the device's run does not survive "
+        "a hang-up (a reset clears it, and samples sent meanwhile are lost to the "
+        "comparison)");
+  }
   if (app.count("--samples") > 0 && flags->samples < 1) {
     return usage_error(flag_error("--samples", "a whole number of samples >= 1",
                                   std::to_string(flags->samples)));
@@ -362,6 +373,14 @@ std::optional<int> record(const Flags& flags, const FitConfig& fit,
   logger_options.duration_s = flags.duration_s;
   logger_options.verbose = flags.verbose;
   logger_options.device_fit = flags.device_fit;
+  if (flags.reconnect) {
+    logger_options.reopen = [port, &flags](std::string* error) {
+      port->close();
+      return port->open(flags.port, flags.baud, error) == magcal::logger::PortStatus::kOk
+                 ? port->fd()
+                 : -1;
+    };
+  }
   session->logger =
       magcal::logger::run_logger(port->fd(), signals.read_fd(), signals.received_flag(),
                                  logger_options, csv, &monitor);

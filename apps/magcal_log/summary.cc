@@ -45,6 +45,13 @@ void print_summary(const SessionResult& session) {
   } else {
     std::fprintf(stderr, "  sequence: no samples missing\n");
   }
+  if (counts.reconnects > 0) {
+    std::fprintf(stderr,
+                 "  reconnected %lld time%s (--reconnect): each gap is a comment line in "
+                 "the CSV\n",
+                 static_cast<long long>(counts.reconnects),
+                 counts.reconnects == 1 ? "" : "s");
+  }
   if (counts.inertial_samples > 0 || counts.inertial_unclaimed > 0) {
     const std::string unclaimed = counts.inertial_unclaimed > 0
                                       ? ", " + std::to_string(counts.inertial_unclaimed) +
@@ -167,6 +174,7 @@ nlohmann::json summary_json(const SessionResult& session, int exit_code) {
   json["seq_missing"] = counts.seq_missing;
   json["seq_gaps"] = counts.seq_gaps;
   json["seq_restarts"] = counts.seq_restarts;
+  json["reconnects"] = counts.reconnects;
   json["elapsed_s"] = result.elapsed_s;
   json["rate_hz"] = sample_rate_hz(result);
   json["stop"] = to_string(result.reason);

@@ -13,6 +13,7 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -421,6 +422,30 @@ TEST(MagcalLog, LiveStatusLineOnATerminal) {
   EXPECT_NE(testing::read_file(session.dir / "out.csv")
                 .find("t_s,mag_x_uT,mag_y_uT,mag_z_uT,seq"),
             std::string::npos);
+}
+
+// --status plain, for logs: one line of its own every 5 s, no escapes, nothing redrawn.
+TEST(MagcalLog, PlainStatusIsOneLinePerInterval) {
+  LogSession session;
+  ASSERT_TRUE(session.start_device({"--rate", "200"}));
+  EXPECT_EQ(session.run_logger(
+                {"-o", session.dir / "out.csv", "--duration", "6", "--status", "plain"}),
+            kExitOk);
+  session.device().signal(SIGTERM);
+  session.wait_device();
+  const std::string err = session.logger_stderr();
+  EXPECT_EQ(err.find('\033'), std::string::npos) << err;
+  EXPECT_EQ(err.find('\r'), std::string::npos) << err;
+  std::size_t status_lines = 0;
+  std::istringstream lines(err);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("magcal_log: 5 s: ", 0) == 0 &&
+        line.find(" samples  ") != std::string::npos &&
+        line.find("coverage ") != std::string::npos) {
+      ++status_lines;
+    }
+  }
+  EXPECT_EQ(status_lines, 1u) << err;
 }
 
 // The coverage shown never goes back while the samples are all kept: every redraw's

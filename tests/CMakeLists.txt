@@ -175,16 +175,25 @@ if(TARGET magcal_sim)
   add_dependencies(magcal_sim_pty_test magcal_sim)
 endif()
 
-# magcal_log's live status on a terminal of 80 x 24 (tmux): at most 3 status lines on the
-# screen after 10 s (tests/magcal_log_tty_test.py, about 11 s). Skips (77) without tmux
+# magcal_log's live status on a terminal of 80 x 24, and of 200 x 50 (tmux): at most 3
+# status lines on the screen after 10 s (tests/magcal_log_tty_test.py, about 11 s each). Skips (77) without tmux
 # except under CI=true: scripts/lib/common.sh installs it.
 if(TARGET magcal_log AND TARGET magcal_sim AND Python3_Interpreter_FOUND)
-  add_test(NAME magcal_log_tty
-           COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/magcal_log_tty_test.py
-                   --log $<TARGET_FILE:magcal_log> --sim $<TARGET_FILE:magcal_sim>
-                   --work ${CMAKE_CURRENT_BINARY_DIR}/magcal_log_tty)
-  set_tests_properties(magcal_log_tty PROPERTIES LABELS slow SKIP_RETURN_CODE 77
-                       TIMEOUT 120)
+  foreach(size IN ITEMS 80x24 200x50)
+    string(REPLACE "x" ";" columns_rows ${size})
+    list(GET columns_rows 0 columns)
+    list(GET columns_rows 1 rows)
+    set(name magcal_log_tty)
+    if(NOT size STREQUAL 80x24)
+      set(name magcal_log_tty_${size})
+    endif()
+    add_test(NAME ${name}
+             COMMAND Python3::Interpreter ${CMAKE_CURRENT_SOURCE_DIR}/magcal_log_tty_test.py
+                     --log $<TARGET_FILE:magcal_log> --sim $<TARGET_FILE:magcal_sim>
+                     --work ${CMAKE_CURRENT_BINARY_DIR}/${name}
+                     --columns ${columns} --rows ${rows})
+    set_tests_properties(${name} PROPERTIES LABELS slow SKIP_RETURN_CODE 77 TIMEOUT 120)
+  endforeach()
 endif()
 
 # magcal_log's live status words; --web's server in process (refusals, stream, save).

@@ -12,6 +12,9 @@ short list. Ctrl-C (tmux send-keys) then ends the session with exit 0 and the CS
 Exit 77 (skip) without tmux, except under CI=true (scripts/lib/common.sh installs it).
 
     magcal_log_tty_test.py --log MAGCAL_LOG --sim MAGCAL_SIM --work DIR
+                           [--columns 80 --rows 24]
+
+(ctest runs it at 80 x 24 and at 200 x 50, the two sizes the issue saw scroll.)
 """
 import argparse
 import os
@@ -34,11 +37,15 @@ def fail(message):
 
 
 def main():
+    global COLUMNS, ROWS
     parser = argparse.ArgumentParser()
     parser.add_argument("--log", required=True)
     parser.add_argument("--sim", required=True)
     parser.add_argument("--work", required=True)
+    parser.add_argument("--columns", type=int, default=COLUMNS)
+    parser.add_argument("--rows", type=int, default=ROWS)
     args = parser.parse_args()
+    COLUMNS, ROWS = args.columns, args.rows
     if shutil.which("tmux") is None:
         if os.environ.get("CI"):
             return fail("tmux not found (scripts/lib/common.sh installs it)")

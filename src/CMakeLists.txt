@@ -44,6 +44,7 @@ add_library(magcal
   subsample.cc
   refine.cc
   gravity_fit.cc
+  gravity_fit_cost.cc
   robust_statistics.cc
   apply.cc
   export.cc

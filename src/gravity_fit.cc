@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "ceres_loss.h"
+#include "gravity_fit_cost.h"
 #include "gravity_residuals.h"
 
 namespace magcal::internal {
@@ -103,31 +104,38 @@ struct Solve {
   Eigen::MatrixXd covariance;  // kParameters x kParameters, gravity_fit.h's order
 };
 
-// The tangent-space covariance of the blocks as gravity_fit.h orders them: Ceres'
-// quaternion tangent is half the rotation vector (Plus = [cos|d|, sin|d| d^] * q), so
-// the rotation rows scale by 2.
-bool parameter_covariance(ceres::Problem* problem, Parameters* p, bool dip_free,
-                          int threads, Eigen::MatrixXd* covariance) {
-  ceres::Covariance::Options options;
-  options.num_threads = threads;
-  ceres::Covariance estimator(options);
-  std::vector<const double*> blocks = {p->offset.data(), p->upper.data(), p->rotation};
-  if (dip_free) blocks.push_back(&p->dip);
-  std::vector<std::pair<const double*, const double*>> pairs;
-  for (std::size_t i = 0; i < blocks.size(); ++i) {
-    for (std::size_t j = i; j < blocks.size(); ++j)
-      pairs.emplace_back(blocks[i], blocks[j]);
-  }
-  if (!estimator.Compute(pairs, problem)) return false;
+// The covariance of gravity_fit.h's order from the Gauss-Newton information at p
+// (the loss-corrected J^T J, as ceres::Covariance): Ceres' quaternion tangent is half
+// the rotation vector (Plus = [cos|d|, sin|d| d^] * q), so the rotation rows scale by 2.
+// False when the information is singular (reciprocal condition below 1e-14, Ceres'
+// default).
+bool parameter_covariance(const GravityCostInput& input, const Parameters& p,
+                          bool dip_free, Eigen::MatrixXd* covariance) {
+  AmbientMatrix jtj;
+  AmbientRow jtr;
+  double cost = 0.0;
+  if (!accumulate_normal_equations(input, 0, input.raw->cols(), p, &jtj, &jtr, &cost))
+    return false;
+  Eigen::Matrix<double, kAmbientParameters, kParameters> tangent;
+  tangent.setZero();
+  tangent.topLeftCorner<9, 9>().setIdentity();
+  tangent.block<4, 3>(9, 9) = 0.5 * quaternion_plus_jacobian(p.rotation);
+  tangent(13, 12) = 1.0;
   const int size = dip_free ? kParameters : kParameters - 1;
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> tangent(size,
-                                                                                 size);
-  if (!estimator.GetCovarianceMatrixInTangentSpace(blocks, tangent.data())) return false;
-  Eigen::VectorXd scale = Eigen::VectorXd::Ones(size);
-  scale.segment<3>(9).setConstant(2.0);
+  const Eigen::MatrixXd information =
+      (tangent.transpose() * jtj * tangent).topLeftCorner(size, size);
+  // Scaled to a unit diagonal, so that the test does not depend on the raw units.
+  const Eigen::VectorXd diagonal = information.diagonal();
+  if (!(diagonal.minCoeff() > 0.0)) return false;
+  const Eigen::VectorXd scale = diagonal.cwiseSqrt().cwiseInverse();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(
+      scale.asDiagonal() * information * scale.asDiagonal());
+  const Eigen::VectorXd values = eigen.eigenvalues();
+  if (!(values.minCoeff() > 1e-14 * values.maxCoeff())) return false;
   covariance->setZero(kParameters, kParameters);
   covariance->topLeftCorner(size, size) =
-      scale.asDiagonal() * Eigen::MatrixXd(tangent) * scale.asDiagonal();
+      scale.asDiagonal() * eigen.eigenvectors() * values.cwiseInverse().asDiagonal() *
+      eigen.eigenvectors().transpose() * scale.asDiagonal();
   return covariance->allFinite();
 }
 
@@ -135,26 +143,18 @@ Solve solve(const Data& data, const Sigmas& sigmas, const GravityFitOptions& opt
             bool dip_free, bool want_covariance, Parameters* p) {
   const std::unique_ptr<ceres::LossFunction> loss =
       make_loss(options.loss, options.loss_scale);
-  ceres::Problem::Options problem_options;
-  problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-  ceres::Problem problem(problem_options);
-  for (Eigen::Index i = 0; i < data.raw.cols(); ++i) {
-    if (!(data.weights(i) > 0.0)) continue;
-    problem.AddResidualBlock(
-        MagnitudeResidual::Create(data.raw.col(i), sigmas.magnitude_target(i),
-                                  data.sigma_m, std::sqrt(data.weights(i))),
-        loss.get(), p->offset.data(), p->upper.data());
-  }
-  for (std::size_t k = 0; k < data.static_index.size(); ++k) {
-    const Eigen::Index i = data.static_index[k];
-    const auto kk = static_cast<Eigen::Index>(k);
-    if (!(data.weights(i) > 0.0)) continue;
-    problem.AddResidualBlock(
-        DipResidual::Create(data.raw.col(i), data.down.col(kk), data.sigma_m,
-                            data.sigma_a / data.accel_norm[k],
-                            std::sqrt(data.weights(i))),
-        loss.get(), p->offset.data(), p->upper.data(), p->rotation, &p->dip);
-  }
+  GravityCostInput input;
+  input.raw = &data.raw;
+  input.weights = &data.weights;
+  input.static_index = &data.static_index;
+  input.down = &data.down;
+  input.accel_norm = &data.accel_norm;
+  input.magnitude_target = &sigmas.magnitude_target;
+  input.sigma_m = data.sigma_m;
+  input.sigma_a = data.sigma_a;
+  input.loss = loss.get();
+  ceres::Problem problem;
+  add_chunked_residuals(input, p, &problem);
   problem.SetManifold(p->rotation, new ceres::QuaternionManifold);
   if (dip_free) {
     const double bound = options.max_abs_dip_deg * kDegToRad;
@@ -173,20 +173,24 @@ Solve solve(const Data& data, const Sigmas& sigmas, const GravityFitOptions& opt
   solver.logging_type = ceres::SILENT;
   Solve out;
   ceres::Solve(solver, &problem, &out.summary);
-  if (want_covariance && out.summary.termination_type == ceres::CONVERGENCE) {
-    out.covariance_ok =
-        parameter_covariance(&problem, p, dip_free, options.num_threads, &out.covariance);
-  }
+  if (want_covariance && out.summary.termination_type == ceres::CONVERGENCE)
+    out.covariance_ok = parameter_covariance(input, *p, dip_free, &out.covariance);
   return out;
 }
 
 // The heading of h about down, in the body frame: the angle of h's horizontal part from
 // the horizontal part of the body's x axis (y when down is along x).
-double body_heading(const Eigen::Vector3d& h, const Eigen::Vector3d& down) {
+// The horizontal axes (e1, e2) of the heading about down.
+void heading_axes(const Eigen::Vector3d& down, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
   Eigen::Vector3d reference = Eigen::Vector3d::UnitX();
   if (std::abs(down.x()) > 0.9) reference = Eigen::Vector3d::UnitY();
-  const Eigen::Vector3d e1 = (reference - reference.dot(down) * down).normalized();
-  const Eigen::Vector3d e2 = down.cross(e1);
+  *e1 = (reference - reference.dot(down) * down).normalized();
+  *e2 = down.cross(*e1);
+}
+
+double body_heading(const Eigen::Vector3d& h, const Eigen::Vector3d& down) {
+  Eigen::Vector3d e1, e2;
+  heading_axes(down, &e1, &e2);
   return std::atan2(h.dot(e2), h.dot(e1));
 }
 
@@ -200,43 +204,27 @@ Eigen::VectorXd static_headings(const Data& data, const Parameters& p) {
   return headings;
 }
 
-double wrap_to_pi(double angle) { return std::remainder(angle, 2.0 * kPi); }
-
-// p moved along tangent direction k (gravity_fit.h's order) by step.
-Parameters perturbed(const Parameters& p, int k, double step) {
-  Parameters q = p;
-  if (k < 3) {
-    q.offset(k) += step;
-  } else if (k < 9) {
-    q.upper(k - 3) += step;
-  } else if (k < 12) {
-    double delta[3] = {0.0, 0.0, 0.0};
-    delta[k - 9] = 0.5 * step;  // Ceres' tangent is half the rotation vector
-    ceres::QuaternionManifold().Plus(p.rotation, delta, q.rotation);
-  } else {
-    q.dip += step;
-  }
-  return q;
-}
-
-// sqrt(mean_i J_i Sigma J_i^T) over the static samples, J_i = d heading_i / d theta by
-// central differences (the heading is smooth in theta; steps of 1e-3 standard
-// deviations keep the truncation error far below the figure).
+// sqrt(mean_i J_i Sigma J_i^T) over the static samples, J_i = d heading_i / d theta:
+// with heading = atan2(h . e2, h . e1), h = R W (m - b), d heading / dh = (x e2 - y e1)
+// / (x^2 + y^2), x = h . e1, y = h . e2; then dh = -R W db, R dW (m - b), r x h (the
+// rotation vector), and 0 for the dip.
 double predicted_heading_deg(const Data& data, const Parameters& p,
                              const Eigen::MatrixXd& covariance) {
   const auto n = static_cast<Eigen::Index>(data.static_index.size());
-  Eigen::MatrixXd jacobian(n, kParameters);
-  for (int k = 0; k < kParameters; ++k) {
-    const double sd = std::sqrt(std::max(0.0, covariance(k, k)));
-    if (!(sd > 0.0)) {
-      jacobian.col(k).setZero();
-      continue;
-    }
-    const double step = 1e-3 * sd;
-    const Eigen::VectorXd plus = static_headings(data, perturbed(p, k, step));
-    const Eigen::VectorXd minus = static_headings(data, perturbed(p, k, -step));
-    for (Eigen::Index i = 0; i < n; ++i)
-      jacobian(i, k) = wrap_to_pi(plus(i) - minus(i)) / (2.0 * step);
+  const Eigen::Matrix3d r = p.alignment();
+  const Eigen::Matrix3d a = r * p.soft_iron();
+  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(n, kParameters);
+  for (Eigen::Index k = 0; k < n; ++k) {
+    Eigen::Vector3d e1, e2;
+    heading_axes(data.down.col(k), &e1, &e2);
+    const Eigen::Vector3d v = data.raw.col(data.static_index[k]) - p.offset;
+    const Eigen::Vector3d h = a * v;
+    const double x = h.dot(e1);
+    const double y = h.dot(e2);
+    const Eigen::Vector3d g = (x * e2 - y * e1) / (x * x + y * y);
+    jacobian.row(k).segment<3>(0) = -(a.transpose() * g).transpose();
+    jacobian.row(k).segment<6>(3) = symmetric_gradient(r.transpose() * g, v).transpose();
+    jacobian.row(k).segment<3>(9) = h.cross(g).transpose();
   }
   const double mean_variance =
       (jacobian * covariance).cwiseProduct(jacobian).sum() / static_cast<double>(n);

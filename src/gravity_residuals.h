@@ -1,6 +1,9 @@
 // The joint fit's residuals (gravity_fit.h states the model and the noise): small
 // functors templated on the scalar, for Ceres' automatic differentiation, and the
-// parameter blocks they read. Internal to gravity_fit.cc and its tests.
+// parameter blocks they read. The fit evaluates them with analytic Jacobians a chunk at
+// a time (gravity_fit_cost.h); these functors are their statement, against which
+// tests/gravity_fit_cost_test.cc checks the rows. Internal to gravity_fit.cc and its
+// tests.
 #ifndef MAGCAL_SRC_GRAVITY_RESIDUALS_H_
 #define MAGCAL_SRC_GRAVITY_RESIDUALS_H_
 

@@ -1,6 +1,7 @@
 // The joint magnitude-and-dip fit (src/gravity_fit.h, issue 13) against the
 // magnitude-only fit, at the thesis's example size. Issue 13's target: the joint fit of
-// 14,326 samples <= 2x the magnitude-only fit's time, in one benchmark run.
+// 14,326 samples <= 2x the magnitude-only fit's time, in one benchmark run (met since
+// the chunked cost, src/gravity_fit_cost.h: docs/gravity.md, "Benchmark").
 //  - BM_MagnitudeOnlyFit/14326: fit() (algebraic start, refinement, covariance).
 //  - BM_JointFit/14326: fit_with_gravity() alone, from the refinement's ellipsoid (the
 //    pipeline runs it after the magnitude-only fit, whose result is its start).

@@ -54,7 +54,9 @@ TEST(GravityFitBound, JointErrorAtTheCramerRaoBoundOverTheSphere) {
 
 // Not met (docs/gravity.md, "Cramer-Rao bound"): on level-only poses (yaw all round,
 // tilt within 25 deg) the mean is 1.25, with the dip biased by +0.8 of its standard
-// deviation (+0.6 with a tenth of the magnetometer noise, where the mean is 1.10).
+// deviation: a bias of second order in the magnetometer's noise (1.03 and +0.24 with
+// both noises a tenth; +0.65 with a hundredth of the accelerometer's; the c_i term
+// scaled by 0 or 2 leaves it), docs/gravity.md.
 // Disabled rather than loosened; run with --gtest_also_run_disabled_tests.
 TEST(GravityFitBound, DISABLED_JointErrorAtTheCramerRaoBoundLevelOnly) {
   EXPECT_LE(mean_normalised_error(Trajectory::kYawOnly, kTrials), kTolerance);

@@ -47,6 +47,13 @@ TEST(Refine, ProjectionAndLatentFormsAgree) {
       options.loss = loss;
       options.loss_scale = 0.6;  // 2 sigma
       options.function_tolerance = 1e-15;
+      // One thread: a relative cost change of 1e-15 is at the round-off of the cost's sum
+      // (3e-12 of 3200), and with more threads Ceres sums the cost and the Schur
+      // complement in an order that changes from run to run. The latent form converges
+      // linearly (Gauss-Newton drops the curvature of its unit-sphere directions), so
+      // where a stop lands decides many iterations: 83 every run for diagonal/none with
+      // one thread, 83 to 105 with two, past max_iterations (100) in about 5 % of runs.
+      options.num_threads = 1;
       const RefineResult projection =
           refine(simulation.raw, {start.centre, start.shape}, options);
       const RefineResult latent =

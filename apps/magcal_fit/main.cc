@@ -74,7 +74,6 @@ struct Config {
   magcal::ReadOptions read;
   magcal::FitOptions fit;
   const magcal_fit::OutputFormat* format = nullptr;
-  std::string field_units;
 };
 
 // The option fields behind magcal_fit's flags, for magcal_apps::name_the_flag().
@@ -133,7 +132,7 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
   }
   if (!flags.field.empty()) {
     double value = 0.0;
-    if (!magcal_apps::parse_field(flags.field, &value, &config->field_units)) {
+    if (!magcal_apps::parse_field(flags.field, &value, &config->fit.field_units)) {
       *error = magcal_apps::field_error(flags.field);
       return false;
     }
@@ -302,10 +301,8 @@ int run(const Flags& flags) {
   if (const auto code = read_input(flags.input, config.read, &samples, &read)) {
     return *code;
   }
-  magcal::FitSummary summary = magcal::fit(samples.raw, config.fit);
-  summary.calibration.raw_units = samples.units;
-  summary.calibration.field_units =
-      config.fit.field_strength ? config.field_units : samples.units;
+  config.fit.raw_units = samples.units;  // known once the input is read
+  const magcal::FitSummary summary = magcal::fit(samples.raw, config.fit);
   if (!summary.ok()) return refused(flags, samples, read, summary);
   return write_results(
       flags, config,

@@ -13,7 +13,7 @@
 namespace magcal_fit {
 
 // Everything a format may print. summary.calibration holds the units (raw_units,
-// field_units) set by main.cc.
+// field_units) that main.cc passed to the fit in FitOptions.
 struct FitResult {
   std::string input;  // the input path as given ("-" for stdin)
   const magcal::Samples* samples = nullptr;

@@ -83,10 +83,9 @@ struct Flags {
   bool reconnect = false;
 };
 
-// What the flags give the fit: the options and the --field units ("" when none).
+// What the flags give the fit: the options, --units and --field's units included.
 struct FitConfig {
   magcal::FitOptions options;
-  std::string field_units;
 };
 
 void add_flags(CLI::App* app, Flags* flags) {
@@ -232,11 +231,12 @@ std::optional<int> check_flags(const CLI::App& app, Flags* flags, FitConfig* fit
   if (const auto code = check_distinct_outputs(*flags)) return code;
   if (!flags->field.empty()) {
     double value = 0.0;
-    if (!magcal_apps::parse_field(flags->field, &value, &fit->field_units)) {
+    if (!magcal_apps::parse_field(flags->field, &value, &fit->options.field_units)) {
       return usage_error(magcal_apps::field_error(flags->field));
     }
     fit->options.field_strength = value;
   }
+  fit->options.raw_units = flags->units;
   std::string error;
   if (!fit->options.Validate(&error)) {
     return usage_error(
@@ -294,30 +294,19 @@ magcal::logger::MonitorOptions monitor_options(const Flags& flags, const FitConf
   }
   options.until_coverage_percent = flags.until_coverage;
   options.fit = fit.options;
-  options.fit.max_heading_error_deg = 1e9;  // live figures: show, never refuse
+  options.fit.on_poor_quality = magcal::OnPoorQuality::kWarn;  // live figures: show
   options.units = flags.units;
   return options;
 }
 
-// The calibration of `raw` that --fit writes at the end and the page's save button
-// writes during the session: the flags' fit options and units.
-magcal::FitSummary fit_samples(const Eigen::Matrix3Xd& raw, const Flags& flags,
-                               const FitConfig& fit) {
-  magcal::FitSummary summary = magcal::fit(raw, fit.options);
-  summary.calibration.raw_units = flags.units;
-  summary.calibration.field_units = flags.field.empty() ? flags.units : fit.field_units;
-  return summary;
-}
-
 // The page's "save calibration" (--web): fits every sample so far, as --fit does at the
 // end, and writes where --fit-output would, under the same --force rule.
-WebServer::SaveHandler save_handler(const Flags& flags, const FitConfig& fit,
-                                    CalibrationOutput* output,
+WebServer::SaveHandler save_handler(const FitConfig& fit, CalibrationOutput* output,
                                     magcal::logger::Monitor* monitor) {
   using magcal::logger::SaveOutcome;
-  return [&flags, &fit, output, monitor](const Eigen::Matrix3Xd& raw) -> SaveOutcome {
+  return [&fit, output, monitor](const Eigen::Matrix3Xd& raw) -> SaveOutcome {
     if (raw.cols() == 0) return {409, "no samples yet; no calibration written"};
-    const magcal::FitSummary summary = fit_samples(raw, flags, fit);
+    const magcal::FitSummary summary = magcal::fit(raw, fit.options);
     if (!summary.ok()) {
       return {422, std::string("fit ") + to_string(summary.status) + ": " +
                        summary.message + "; no calibration written"};
@@ -358,7 +347,7 @@ std::optional<int> record(const Flags& flags, const FitConfig& fit,
   magcal::logger::Monitor monitor(options);
   magcal_apps::StopSignals::without_signals([&] {
     monitor.start();
-    if (web != nullptr) web->start(save_handler(flags, fit, calibration, &monitor));
+    if (web != nullptr) web->start(save_handler(fit, calibration, &monitor));
   });
   std::fprintf(stderr, "%s: logging %s at %d baud to %s (Ctrl-C to stop)\n",
                magcal_apps::program_name(), flags.port.c_str(), flags.baud,
@@ -403,7 +392,7 @@ int finish(const Flags& flags, const FitConfig& fit, CalibrationOutput* calibrat
   int exit_code = kExitOk;
   std::string error;
   if (!csv->close(&error)) exit_code = fail(kExitOutput, error);
-  if (flags.fit && raw.cols() > 0) session->fit = fit_samples(raw, flags, fit);
+  if (flags.fit && raw.cols() > 0) session->fit = magcal::fit(raw, fit.options);
   const bool fitted = session->fit.has_value() && session->fit->ok();
   session->coverage = magcal::logger::Monitor::coverage_of(
       raw, fitted ? &session->fit->calibration : nullptr, magcal::CoverageOptions());

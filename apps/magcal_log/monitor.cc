@@ -124,6 +124,15 @@ void Monitor::update_fit() {
     raw.col(j) = all_[static_cast<std::size_t>(i)].cast<double>();
   }
   fit_ = fit(raw, options_.fit);
+  // With OnPoorQuality::kWarn a heading error above the limit is shown (the user is
+  // still turning the device), but a fit below min_coverage is not one yet: it stays the
+  // refusal it would be ("fit: ill-conditioned"), its calibration unused.
+  if (fit_->ok() && !fit_->warnings.empty() &&
+      fit_->coverage.fraction < options_.fit.min_coverage) {
+    fit_->status = FitStatus::kIllConditioned;
+    fit_->message = fit_->warnings.front();  // the coverage's sentence comes first
+    fit_->warnings.clear();
+  }
   const auto spent = Clock::now() - begin;
   next_fit_ = Clock::now() +
               std::max<Clock::duration>(

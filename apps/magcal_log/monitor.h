@@ -67,6 +67,9 @@ struct MonitorOptions {
   std::int64_t max_fit_samples = 2000;
   // Wake the reader (write a byte to wake_fd) once coverage reaches this, in %; 0: never.
   double until_coverage_percent = 0.0;
+  // The live fit's options. With on_poor_quality = kWarn (magcal_log's) a fit whose
+  // heading error is above max_heading_error_deg is shown as usable; one below
+  // min_coverage is kIllConditioned either way.
   FitOptions fit;
   CoverageOptions coverage;
   std::string units;  // shown after the RMS, e.g. "uT"; may be empty

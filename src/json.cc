@@ -211,6 +211,7 @@ std::string to_json(const Calibration& calibration, const FitSummary* summary,
     Json f;
     f["status"] = internal::status_name(summary->status);
     f["message"] = summary->message;
+    f["warnings"] = summary->warnings;
     f["model"] = internal::model_name(summary->model);
     f["model_reason"] = summary->model_reason;
     f["samples_used"] = summary->samples_used;

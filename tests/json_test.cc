@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <string>
 
@@ -105,6 +106,26 @@ TEST(JsonTest, OutlierAndSaturatedLinesAreWritten) {
   ExpectSame(Example(), back);
   // Without the samples there are no lines to give.
   EXPECT_THAT(to_json(Example(), &summary), ::testing::Not(HasSubstr("outlier_lines")));
+}
+
+// OnPoorQuality::kWarn's sentences are written in order, and as an empty list when the
+// fit has none, so that a reader of the JSON need not guess from the message.
+TEST(JsonTest, WarningsAreWritten) {
+  FitSummary summary;
+  summary.status = FitStatus::kOk;
+  summary.warnings = {"coverage 40 % is below the 50 % needed",
+                      "predicted heading error 1.5 deg RMS exceeds the 1 deg limit"};
+  const nlohmann::json json = nlohmann::json::parse(to_json(Example(), &summary));
+  EXPECT_EQ(json["fit"]["warnings"], nlohmann::json(summary.warnings)) << json.dump(2);
+  summary.warnings.clear();
+  const nlohmann::json none = nlohmann::json::parse(to_json(Example(), &summary));
+  ASSERT_TRUE(none["fit"].contains("warnings")) << none.dump(2);
+  EXPECT_EQ(none["fit"]["warnings"], nlohmann::json::array());
+  Calibration back;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(to_json(Example(), &summary), &back, &error))
+      << error;
+  ExpectSame(Example(), back);
 }
 
 TEST(JsonTest, InvalidUtf8IsReplacedNotThrown) {

@@ -172,12 +172,8 @@ Vector9d theta_from(const Eigen::Vector3d& offset, const Eigen::Matrix3d& shape)
   return theta;
 }
 
-Eigen::Matrix3d shape_of(const Calibration& calibration) {
-  return calibration.field_strength * calibration.soft_iron.inverse();
-}
-
 Ellipsoid ellipsoid_of(const Calibration& calibration) {
-  return Ellipsoid{calibration.offset, shape_of(calibration)};
+  return Ellipsoid{calibration.offset, calibration.ellipsoid_shape()};
 }
 
 Calibration calibration_from(const Eigen::Vector3d& offset, const Eigen::Matrix3d& shape,

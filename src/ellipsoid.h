@@ -1,6 +1,6 @@
 // The raw-space ellipsoid, the one parameter layout of the models, and the conversions
 // between an ellipsoid and a calibration. This is the only place that writes
-// M = F W^-1 and W = F M^-1.
+// W = F M^-1; M = F W^-1 is Calibration::ellipsoid_shape() (calibration.h), public.
 //
 // Model (calibration.h states it for users): the raw samples lie near the ellipsoid
 //   m = b + M u,  |u| = 1,  M symmetric positive definite (raw units),
@@ -117,10 +117,11 @@ void distance_jacobian(Model model, const ClosestPoint& point, double* row);
 // has J_residual_offset = -I3 and J_residual_shape = -shape_jacobian(u).
 Eigen::Matrix<double, 3, 6> shape_jacobian(const Eigen::Vector3d& direction);
 
-// The shape M = F W^-1 of a calibration (raw units): the ellipsoid the raw samples lie
-// on. Not symmetrised: symmetric to round-off when W is, and exactly when W is exactly
-// (as calibration_from() makes it); the simulator's samples are this M times u.
-Eigen::Matrix3d shape_of(const Calibration& calibration);
+// The shape M = F W^-1 of a calibration (raw units): Calibration::ellipsoid_shape(),
+// which writes it.
+inline Eigen::Matrix3d shape_of(const Calibration& calibration) {
+  return calibration.ellipsoid_shape();
+}
 // The ellipsoid { b + M u } of a calibration.
 Ellipsoid ellipsoid_of(const Calibration& calibration);
 // The calibration with offset b and W = F M^-1, F = field_strength when field_given,

@@ -445,7 +445,7 @@ std::string render(const Eigen::Matrix3Xd& raw, Eigen::Index total,
   }
 
   const double field = calibration.field_strength;
-  const Eigen::Matrix3d ellipsoid_axes = shape_of(calibration);
+  const Eigen::Matrix3d ellipsoid_axes = calibration.ellipsoid_shape();
   const Eigen::Matrix3d sphere_axes = field * Eigen::Matrix3d::Identity();
   const std::string raw_units =
       calibration.raw_units.empty() ? "raw" : calibration.raw_units;

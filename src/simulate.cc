@@ -101,7 +101,7 @@ void model_field(const SimulationOptions& options, const Eigen::Vector3d& field_
 // arithmetic is the original's, term for term, so each trajectory gives the same bits.
 void write_raw(const SimulationOptions& options, const Eigen::Vector3d& field_direction,
                Simulation* simulation) {
-  const Eigen::Matrix3d shape = internal::shape_of(options.truth);
+  const Eigen::Matrix3d shape = options.truth.ellipsoid_shape();
   const bool varying = options.gradient_spread > 0.0 || options.disturbance_rms > 0.0;
   const bool aligned = options.body_R_mag == Eigen::Matrix3d::Identity();
   const bool drifting = !options.offset_drift.isZero(0.0);
@@ -138,7 +138,7 @@ void add_outlier_bursts(const SimulationOptions& options, std::mt19937_64* rng,
   if (options.outlier_fraction > 0.0 && n > 0) {
     const int length = std::max(1, options.outlier_burst_length);
     const double mean_radius =
-        std::cbrt(std::abs(internal::shape_of(options.truth).determinant()));
+        std::cbrt(std::abs(options.truth.ellipsoid_shape().determinant()));
     const std::int64_t target = static_cast<std::int64_t>(
         std::llround(options.outlier_fraction * static_cast<double>(n)));
     std::uniform_int_distribution<std::int64_t> start(

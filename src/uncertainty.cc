@@ -159,7 +159,7 @@ double predicted_direction_error_deg(const Eigen::Vector3d& /*offset*/,
 }
 
 double direction_error_deg(const Calibration& truth, const Calibration& estimate) {
-  const Eigen::Matrix3d truth_shape = shape_of(truth);
+  const Eigen::Matrix3d truth_shape = truth.ellipsoid_shape();
   const Eigen::Matrix3Xd& directions = sphere_average_directions();
   double sum_squares = 0.0;
   for (Eigen::Index i = 0; i < directions.cols(); ++i) {

@@ -28,10 +28,9 @@ nlohmann::json fit_json(const FitSummary& fit) {
   const double field = calibration.field_strength;
   const Eigen::Vector3d& b = calibration.offset;
   json["centre"] = {b.x(), b.y(), b.z()};
-  // The raw-space ellipsoid b + M u with M = F W^-1 (the model, calibration.h; the
-  // library's shape_of() is internal). W is symmetric positive definite
-  // (Calibration::Validate), so the inverse exists.
-  json["shape"] = row_major(field * calibration.soft_iron.inverse());
+  // The raw-space ellipsoid b + M u. W is symmetric positive definite
+  // (Calibration::Validate), so M = F W^-1 exists.
+  json["shape"] = row_major(calibration.ellipsoid_shape());
   json["to_unit"] = row_major(calibration.soft_iron / field);
   return json;
 }

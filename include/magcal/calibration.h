@@ -59,6 +59,12 @@ struct Calibration {
     return soft_iron * (raw.colwise() - offset);
   }
 
+  // M = F W^-1, raw units: the raw samples lie on the ellipsoid m = b + M u, |u| = 1
+  // (what a figure draws, a simulator samples and a view shows). The one place this is
+  // written. Not symmetrised: symmetric to round-off when W is. Needs W invertible
+  // (Validate()).
+  Eigen::Matrix3d ellipsoid_shape() const { return field_strength * soft_iron.inverse(); }
+
   // Magnitude bounds checked by Validate(). fit() accepts typical sample magnitudes and
   // field strengths of 1e-20 to 1e20 (FitOptions::field_strength), so a fitted offset and
   // field strength stay near that range and W = field / radius within 1e-40 to 1e40. One

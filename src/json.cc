@@ -192,6 +192,77 @@ bool read_string(const Json& object, const char* name, std::string* out,
   return true;
 }
 
+// A 3x3 matrix as 3 rows of 3 finite numbers; errors name `name[r][c]`.
+bool read_matrix3(const Json& value, const std::string& name, Eigen::Matrix3d* out,
+                  std::string* error) {
+  if (!value.is_array() || value.size() != 3) {
+    return fail(error, "field '" + name + "' must be a 3x3 array of arrays (3 rows)");
+  }
+  for (int r = 0; r < 3; ++r) {
+    const Json& row = value[r];
+    if (!row.is_array() || row.size() != 3) {
+      return fail(error, "field '" + name + "[" + std::to_string(r) +
+                             "]' must be an array of 3 numbers");
+    }
+    for (int col = 0; col < 3; ++col) {
+      if (!read_finite(row[col],
+                       name + "[" + std::to_string(r) + "][" + std::to_string(col) + "]",
+                       &(*out)(r, col), error)) {
+        return false;
+      }
+    }
+  }
+  return true;
+}
+
+// Version 2's optional "alignment", "dip_deg" and "dip_source" (null is absent). A
+// version 1 file has none: there they are refused rather than ignored, since a magcal
+// that knows only version 1 would apply the file without them.
+bool read_alignment_and_dip(const Json& j, bool version2, Calibration* c,
+                            std::string* error) {
+  const auto present = [&j](const char* name) {
+    const auto it = j.find(name);
+    return it != j.end() && !it->is_null();
+  };
+  for (const char* name : {"alignment", "dip_deg", "dip_source"}) {
+    if (!version2 && present(name)) {
+      return fail(error, std::string("field '") + name + "' needs format '" +
+                             kCalibrationFormatV2 + "' (this file says '" +
+                             kCalibrationFormatV1 + "', which has no " + name + ")");
+    }
+  }
+  if (present("alignment")) {
+    Eigen::Matrix3d r;
+    if (!read_matrix3(j["alignment"], "alignment", &r, error)) return false;
+    c->alignment = r;
+  }
+  if (present("dip_deg") != present("dip_source")) {
+    return fail(error, present("dip_deg")
+                           ? "field 'dip_source' is missing: 'dip_deg' needs it "
+                             "('estimated' or 'given')"
+                           : "field 'dip_deg' is missing: 'dip_source' goes with it");
+  }
+  if (present("dip_deg")) {
+    Dip dip;
+    if (!read_finite(j["dip_deg"], "dip_deg", &dip.degrees, error)) return false;
+    std::string source;
+    if (!read_string(j, "dip_source", &source, error)) return false;
+    if (source == to_string(DipSource::kEstimated)) {
+      dip.source = DipSource::kEstimated;
+    } else if (source == to_string(DipSource::kGiven)) {
+      dip.source = DipSource::kGiven;
+    } else {
+      return fail(error, "field 'dip_source' is '" + source +
+                             "', expected 'estimated' or 'given'");
+    }
+    if (!(std::fabs(dip.degrees) <= 90.0)) {
+      return fail(error, "field 'dip_deg' must be between -90 and 90 degrees");
+    }
+    c->dip = dip;
+  }
+  return true;
+}
+
 }  // namespace
 }  // namespace internal
 
@@ -200,10 +271,15 @@ std::string to_json(const Calibration& calibration, const FitSummary* summary,
   using internal::number;
   using Json = internal::OrderedJson;
   Json j;
-  j["format"] = kCalibrationFormat;
+  j["format"] = calibration_format(calibration);
   j["offset"] = internal::vector3(calibration.offset);
   j["soft_iron"] = internal::matrix(calibration.soft_iron);
+  if (calibration.alignment) j["alignment"] = internal::matrix(*calibration.alignment);
   j["field_strength"] = number(calibration.field_strength);
+  if (calibration.dip) {
+    j["dip_deg"] = number(calibration.dip->degrees);
+    j["dip_source"] = to_string(calibration.dip->source);
+  }
   j["raw_units"] = calibration.raw_units;
   j["field_units"] = calibration.field_units;
   j["generator"] = std::string("magcal ") + version();
@@ -325,9 +401,9 @@ bool calibration_from_json(const std::string& text, Calibration* calibration,
   if (format == j.end()) return fail(error, "missing field 'format'");
   if (!format->is_string()) return fail(error, "field 'format' must be a string");
   const std::string version = format->get<std::string>();
-  if (version != kCalibrationFormat) {
+  if (version != kCalibrationFormatV1 && version != kCalibrationFormatV2) {
     return fail(error, "field 'format' is '" + version + "', expected '" +
-                           kCalibrationFormat + "'" +
+                           kCalibrationFormatV1 + "' or '" + kCalibrationFormatV2 + "'" +
                            (version.rfind("magcal-calibration/", 0) == 0
                                 ? " (written by a newer magcal?)"
                                 : ""));
@@ -348,24 +424,7 @@ bool calibration_from_json(const std::string& text, Calibration* calibration,
 
   const auto soft_iron = j.find("soft_iron");
   if (soft_iron == j.end()) return fail(error, "missing field 'soft_iron'");
-  if (!soft_iron->is_array() || soft_iron->size() != 3) {
-    return fail(error, "field 'soft_iron' must be a 3x3 array of arrays (3 rows)");
-  }
-  for (int r = 0; r < 3; ++r) {
-    const Json& row = (*soft_iron)[r];
-    if (!row.is_array() || row.size() != 3) {
-      return fail(error, "field 'soft_iron[" + std::to_string(r) +
-                             "]' must be an array of 3 numbers");
-    }
-    for (int col = 0; col < 3; ++col) {
-      if (!internal::read_finite(
-              row[col],
-              "soft_iron[" + std::to_string(r) + "][" + std::to_string(col) + "]",
-              &c.soft_iron(r, col), error)) {
-        return false;
-      }
-    }
-  }
+  if (!internal::read_matrix3(*soft_iron, "soft_iron", &c.soft_iron, error)) return false;
 
   const auto field = j.find("field_strength");
   if (field == j.end()) return fail(error, "missing field 'field_strength'");
@@ -377,6 +436,10 @@ bool calibration_from_json(const std::string& text, Calibration* calibration,
   }
   if (!internal::read_string(j, "raw_units", &c.raw_units, error) ||
       !internal::read_string(j, "field_units", &c.field_units, error)) {
+    return false;
+  }
+
+  if (!internal::read_alignment_and_dip(j, version == kCalibrationFormatV2, &c, error)) {
     return false;
   }
 

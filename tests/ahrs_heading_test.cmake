@@ -52,6 +52,26 @@ rms_of("${output}" "calibrated" wrong_frame)
 if(wrong_frame LESS 20)
   message(FATAL_ERROR "heading in the wrong frame is only ${wrong_frame} deg off")
 endif()
+# The same calibration with its alignment R = the AK8963 -> accelerometer axes (a version
+# 2 file, as the accelerometer-aided fit writes): h = R W (m - b) is already in the
+# accelerometer's frame, so without --mag-frame the heading is the one above, and
+# --mag-frame ak8963 does not map h a second time.
+file(READ "${WORK_DIR}/cal.json" cal_json)
+string(JSON aligned_json SET "${cal_json}" format "\"magcal-calibration/2\"")
+string(JSON aligned_json SET "${aligned_json}" alignment "[[0,1,0],[1,0,0],[0,0,-1]]")
+file(WRITE "${WORK_DIR}/cal_aligned.json" "${aligned_json}")
+foreach(frame same ak8963)
+  run("heading (synthetic, aligned calibration, --mag-frame ${frame})" "${AHRS}"
+      "${WORK_DIR}/imu_log.csv" "${WORK_DIR}/cal_aligned.json" --mag-frame ${frame})
+  rms_of("${output}" "calibrated" aligned)
+  if(NOT aligned STREQUAL calibrated)
+    message(FATAL_ERROR "with the alignment in the calibration (--mag-frame ${frame}) "
+                        "the heading error is ${aligned} deg, expected ${calibrated}")
+  endif()
+  if(NOT output MATCHES "calibration's alignment R")
+    message(FATAL_ERROR "ahrs_heading does not say that the alignment maps h:\n${output}")
+  endif()
+endforeach()
 
 set(broad "${REAL_DATA_DIR}/broad_trial21")
 if(NOT EXISTS "${broad}/21_undisturbed_fast_combined_imu_dec4.csv")

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <limits>
 #include <string>
 
@@ -28,6 +29,68 @@ TEST(Calibration, BatchApplyMatchesSingle) {
   for (int i = 0; i < raw.cols(); ++i) {
     EXPECT_TRUE(batch.col(i).isApprox(calibration.apply(Eigen::Vector3d(raw.col(i)))));
   }
+}
+
+// h = R W (m - b): the alignment rotates the calibrated field of the same calibration
+// without it, exactly (R applied last), for one sample and for a batch.
+TEST(Calibration, ApplyWithAlignmentIsRTimesApplyWithout) {
+  Calibration without;
+  without.offset = Eigen::Vector3d(0.5, 0.25, -1.0);
+  without.soft_iron << 1.1, 0.1, 0.0, 0.1, 0.9, 0.05, 0.0, 0.05, 1.0;
+  const Eigen::Matrix3d r =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  Calibration with = without;
+  with.alignment = r;
+  with.dip = Dip{60.0, DipSource::kGiven};  // describes the field: apply ignores it
+  EXPECT_EQ(without.rotation(), Eigen::Matrix3d::Identity());
+  EXPECT_EQ(with.rotation(), r);
+  Eigen::Matrix3Xd raw(3, 4);
+  raw << 1, 2, 3, 4, -1, -2, -3, -4, 0.5, 0.0, 7.0, -2.0;
+  const Eigen::Matrix3Xd batch = with.apply_batch(raw);
+  for (int i = 0; i < raw.cols(); ++i) {
+    const Eigen::Vector3d m = raw.col(i);
+    const Eigen::Vector3d expected = r * without.apply(m);
+    EXPECT_EQ(with.apply(m), expected);
+    EXPECT_EQ(Eigen::Vector3d(batch.col(i)), expected);
+    EXPECT_NEAR(with.apply(m).norm(), without.apply(m).norm(), 1e-12);
+  }
+  std::string error;
+  EXPECT_TRUE(with.Validate(&error)) << error;
+}
+
+TEST(Calibration, ValidateRefusesAnAlignmentThatIsNotARotation) {
+  Calibration c;
+  std::string error;
+  c.alignment = Eigen::Matrix3d::Identity();
+  EXPECT_TRUE(c.Validate(&error)) << error;
+  c.alignment->col(2) *= -1.0;  // a reflection: orthonormal, det -1
+  EXPECT_FALSE(c.Validate(&error));
+  EXPECT_NE(error.find("alignment is not a rotation: its determinant is -1"),
+            std::string::npos)
+      << error;
+  c.alignment = 1.001 * Eigen::Matrix3d::Identity();
+  EXPECT_FALSE(c.Validate(&error));
+  EXPECT_NE(error.find("alignment is not a rotation: R^T R differs"), std::string::npos)
+      << error;
+  // Within the tolerance: a rotation rounded to 6 decimals.
+  c.alignment =
+      (Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()).toRotationMatrix() * 1e6)
+          .array()
+          .round() /
+      1e6;
+  EXPECT_TRUE(c.Validate(&error)) << error;
+  c.alignment->setIdentity();
+  (*c.alignment)(1, 1) = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(c.Validate(&error));
+  EXPECT_NE(error.find("alignment has a non-finite value"), std::string::npos) << error;
+  c.alignment.reset();
+  c.dip = Dip{90.5, DipSource::kEstimated};
+  EXPECT_FALSE(c.Validate(&error));
+  EXPECT_NE(error.find("dip must be"), std::string::npos) << error;
+  c.dip->degrees = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(c.Validate(&error));
+  c.dip->degrees = -90.0;
+  EXPECT_TRUE(c.Validate(&error)) << error;
 }
 
 TEST(Calibration, ValidateRejectsEachBadField) {

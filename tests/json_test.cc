@@ -33,6 +33,23 @@ void ExpectSame(const Calibration& a, const Calibration& b) {
   EXPECT_EQ(a.field_strength, b.field_strength);
   EXPECT_EQ(a.raw_units, b.raw_units);
   EXPECT_EQ(a.field_units, b.field_units);
+  ASSERT_EQ(a.alignment.has_value(), b.alignment.has_value());
+  if (a.alignment) EXPECT_EQ(*a.alignment, *b.alignment);
+  ASSERT_EQ(a.dip.has_value(), b.dip.has_value());
+  if (a.dip) {
+    EXPECT_EQ(a.dip->degrees, b.dip->degrees);
+    EXPECT_EQ(a.dip->source, b.dip->source);
+  }
+}
+
+// A calibration of the joint fit: a rotation (not a round one) and an estimated dip.
+Calibration AlignedExample() {
+  Calibration c = Example();
+  c.alignment = (Eigen::AngleAxisd(0.031, Eigen::Vector3d(1, -2, 0.5).normalized()) *
+                 Eigen::AngleAxisd(1.0 / 3.0, Eigen::Vector3d::UnitZ()))
+                    .toRotationMatrix();
+  c.dip = Dip{64.123456789012345, DipSource::kEstimated};
+  return c;
 }
 
 TEST(JsonTest, RoundTripIsExact) {
@@ -168,7 +185,9 @@ TEST(JsonTest, BadCalibrationsNameTheField) {
        "missing field 'format'"},
       {"format number", With(R"("magcal-calibration/1")", "1"),
        "'format' must be a string"},
-      {"format v2", With("/1", "/2"), "'format' is 'magcal-calibration/2'"},
+      {"format v3", With("/1", "/3"),
+       "'format' is 'magcal-calibration/3', expected 'magcal-calibration/1' or "
+       "'magcal-calibration/2' (written by a newer magcal?)"},
       {"format other", With("magcal-calibration/1", "foo"),
        "expected 'magcal-calibration/1'"},
       {"no offset", With(R"("offset": [1, 2, 3],)", ""), "missing field 'offset'"},
@@ -216,6 +235,106 @@ TEST(JsonTest, BadCalibrationsNameTheField) {
     EXPECT_THAT(error, HasSubstr(c.error)) << c.name;
     ExpectSame(out, Example());  // untouched on failure
   }
+}
+
+TEST(JsonTest, AlignmentAndDipRoundTripAsVersion2) {
+  const Calibration c = AlignedExample();
+  const std::string text = to_json(c);
+  EXPECT_THAT(text, HasSubstr("\"format\": \"magcal-calibration/2\""));
+  EXPECT_THAT(text, HasSubstr("\"dip_source\": \"estimated\""));
+  Calibration back;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(text, &back, &error)) << error;
+  ExpectSame(c, back);  // bit for bit, alignment and dip included
+
+  // Either one alone is version 2 too; each round-trips alone.
+  Calibration only_dip = Example();
+  only_dip.dip = Dip{-12.5, DipSource::kGiven};
+  Calibration only_alignment = Example();
+  only_alignment.alignment = c.alignment;
+  for (const Calibration& one : {only_dip, only_alignment}) {
+    const std::string written = to_json(one);
+    EXPECT_THAT(written, HasSubstr("\"format\": \"magcal-calibration/2\""));
+    ASSERT_TRUE(calibration_from_json(written, &back, &error)) << error;
+    ExpectSame(one, back);
+  }
+}
+
+// Without alignment and dip the file is version 1, byte for byte what a magcal that
+// knows only version 1 wrote and reads: none of the new keys appear.
+TEST(JsonTest, WithoutAlignmentOrDipItIsVersion1) {
+  const std::string text = to_json(Example());
+  EXPECT_THAT(text, HasSubstr("\"format\": \"magcal-calibration/1\""));
+  for (const char* key : {"alignment", "dip_deg", "dip_source"}) {
+    EXPECT_THAT(text, ::testing::Not(HasSubstr(key))) << key;
+  }
+  // A version 1 file loads with R = I and no dip.
+  Calibration c = AlignedExample();
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(kGood, &c, &error)) << error;
+  EXPECT_FALSE(c.alignment.has_value());
+  EXPECT_FALSE(c.dip.has_value());
+  EXPECT_EQ(c.rotation(), Eigen::Matrix3d::Identity());
+  // So does a version 2 file that has neither (hand-written, or by another tool).
+  ASSERT_TRUE(calibration_from_json(With("/1", "/2"), &c, &error)) << error;
+  EXPECT_FALSE(c.alignment.has_value());
+}
+
+TEST(JsonTest, BadAlignmentAndDipAreRefusedNamingTheField) {
+  const std::string v2 = With("/1", "/2");
+  const auto with_keys = [&v2](const std::string& keys) {
+    return std::string(v2).insert(v2.rfind('}'), ", " + keys);
+  };
+  const std::string rotation = R"("alignment": [[0, 1, 0], [1, 0, 0], [0, 0, -1]])";
+  const std::vector<BadCase> cases = {
+      {"alignment in version 1",
+       std::string(kGood).insert(std::string(kGood).rfind('}'), ", " + rotation),
+       "field 'alignment' needs format 'magcal-calibration/2'"},
+      {"dip in version 1",
+       std::string(kGood).insert(std::string(kGood).rfind('}'),
+                                 R"(, "dip_deg": 60, "dip_source": "given")"),
+       "field 'dip_deg' needs format 'magcal-calibration/2'"},
+      {"alignment not a matrix", with_keys(R"("alignment": [1, 0, 0])"),
+       "field 'alignment[0]' must be an array of 3 numbers"},
+      {"alignment string",
+       with_keys(R"("alignment": [[1, 0, 0], [0, 1, "0"], [0, 0, 1]])"),
+       "field 'alignment[1][2]' must be a number"},
+      {"alignment scaled", with_keys(R"("alignment": [[2, 0, 0], [0, 2, 0], [0, 0, 2]])"),
+       "invalid calibration: alignment is not a rotation: R^T R differs from the "
+       "identity by 3"},
+      {"alignment sheared",
+       with_keys(R"("alignment": [[1, 0.001, 0], [0, 1, 0], [0, 0, 1]])"),
+       "alignment is not a rotation: R^T R differs from the identity by 0.001 (at most "
+       "1e-05)"},
+      {"alignment reflection",
+       with_keys(R"("alignment": [[0, 1, 0], [1, 0, 0], [0, 0, 1]])"),
+       "alignment is not a rotation: its determinant is -1 (a reflection"},
+      {"dip without source", with_keys(R"("dip_deg": 60)"),
+       "field 'dip_source' is missing"},
+      {"source without dip", with_keys(R"("dip_source": "given")"),
+       "field 'dip_deg' is missing"},
+      {"dip string", with_keys(R"("dip_deg": "60", "dip_source": "given")"),
+       "field 'dip_deg' must be a number"},
+      {"dip beyond 90", with_keys(R"("dip_deg": 91, "dip_source": "given")"),
+       "field 'dip_deg' must be between -90 and 90 degrees"},
+      {"dip source other", with_keys(R"("dip_deg": 60, "dip_source": "wmm")"),
+       "field 'dip_source' is 'wmm', expected 'estimated' or 'given'"},
+  };
+  for (const BadCase& c : cases) {
+    Calibration out = Example();
+    std::string error;
+    EXPECT_FALSE(calibration_from_json(c.text, &out, &error)) << c.name << "\n" << c.text;
+    EXPECT_THAT(error, HasSubstr(c.error)) << c.name;
+    ExpectSame(out, Example());  // untouched on failure
+  }
+  // The rotation the cases above perturb is accepted, and so is one written with 6
+  // decimals (a hand-copied rotation), within Calibration::kAlignmentTolerance.
+  Calibration c;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(with_keys(rotation), &c, &error)) << error;
+  const std::string six_decimals =
+      R"("alignment": [[0.999848, -0.017452, 0], [0.017452, 0.999848, 0], [0, 0, 1]])";
+  ASSERT_TRUE(calibration_from_json(with_keys(six_decimals), &c, &error)) << error;
 }
 
 TEST(JsonTest, LoadCalibrationFromFile) {

@@ -699,7 +699,7 @@ TEST_F(MagcalFitTest, ReadmeBadInputsTableIsTrue) {
         {"ASYMMETRIC",
          std::regex_replace(good_cal, std::regex(R"(\[\[1, 0, 0\])"), "[[1, 0.5, 0]")},
         {"NEWER",
-         std::regex_replace(good_cal, std::regex("calibration/1"), "calibration/2")},
+         std::regex_replace(good_cal, std::regex("calibration/1"), "calibration/3")},
         {"NOTJSON", "offset = 1, 2, 3\n"},
         {"MICROTESLA",
          std::regex_replace(good_cal, std::regex("\"field_strength\": 50"),

@@ -172,6 +172,42 @@ TEST_F(MagcalFitExports, ApplyStreamsTheCalibratedSamples) {
   EXPECT_LT((calibrated.raw - expected).cwiseAbs().maxCoeff(), 1e-5);
 }
 
+// A version 2 calibration with an alignment R: --apply writes R times what the same
+// calibration without it writes (h = R W (m - b)); one whose alignment is not a
+// rotation is refused naming the field, before any output.
+TEST_F(MagcalFitExports, ApplyRotatesByTheAlignment) {
+  ASSERT_EQ(Fit({kSample, "-o", Path("cal.json").string()}).exit_code, 0);
+  Calibration calibration;
+  std::string error;
+  ASSERT_TRUE(load_calibration(Path("cal.json").string(), &calibration, &error)) << error;
+  Calibration aligned = calibration;
+  Eigen::Matrix3d r;  // the AK8963 -> MPU-9250 accelerometer axes, a rotation
+  r << 0, 1, 0, 1, 0, 0, 0, 0, -1;
+  aligned.alignment = r;
+  aligned.dip = Dip{64.0, DipSource::kGiven};
+  std::ofstream(Path("aligned.json")) << to_json(aligned);
+  const RunResult plain = Fit({"--apply", Path("cal.json").string(), kSample});
+  const RunResult rotated = Fit({"--apply", Path("aligned.json").string(), kSample});
+  ASSERT_EQ(plain.exit_code, 0) << plain.err;
+  ASSERT_EQ(rotated.exit_code, 0) << rotated.err;
+  Samples without, with;
+  std::istringstream plain_csv(plain.out), rotated_csv(rotated.out);
+  ASSERT_TRUE(read_samples(plain_csv, ReadOptions(), &without).ok());
+  ASSERT_TRUE(read_samples(rotated_csv, ReadOptions(), &with).ok());
+  ASSERT_EQ(with.size(), without.size());
+  // R permutes and negates: the 9 printed digits are the same digits.
+  EXPECT_EQ(with.raw, r * without.raw);
+
+  std::string text = to_json(aligned);
+  text.replace(text.find("[0.0, 0.0, -1.0]"), 16, "[0.0, 0.0, 1.0]");  // a reflection
+  std::ofstream(Path("reflection.json")) << text;
+  const RunResult refused = Fit({"--apply", Path("reflection.json").string(), kSample});
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("alignment is not a rotation"), std::string::npos)
+      << refused.err;
+  EXPECT_EQ(refused.out, "");
+}
+
 TEST_F(MagcalFitExports, ApplyReportsBadCalibrationInputAndUsage) {
   std::ofstream(Path("bad.json"))
       << R"({"format": "magcal-calibration/1", "offset": [0, 0],

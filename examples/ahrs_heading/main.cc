@@ -18,8 +18,11 @@
 //   accel x = AK8963 y,   accel y = AK8963 x,   accel z = -AK8963 z   (--mag-frame
 //   ak8963)
 // and calibration (in the AK8963's own frame, as magcal fits it) comes before that
-// mapping. The truth quaternion (w, x, y, z) rotates accelerometer-frame vectors into a
-// world frame east-north-up (BROAD's optical frame; --truth-frame nwu for north-west-up).
+// mapping. A calibration with an alignment R (h = R W (m - b), fitted with the
+// accelerometer) already puts h in the accelerometer's frame: then --mag-frame maps only
+// the raw samples of the uncalibrated comparison, never h a second time. The truth
+// quaternion (w, x, y, z) rotates accelerometer-frame vectors into a world frame
+// east-north-up (BROAD's optical frame; --truth-frame nwu for north-west-up).
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -365,7 +368,7 @@ int main(int argc, char** argv) {
     Eigen::Vector3d raw = samples.raw.col(i), cal = calibrated.col(i);
     if (mag_frame == "ak8963") {
       raw = ak8963_to_accel(raw);
-      cal = ak8963_to_accel(cal);
+      if (!calibration.alignment) cal = ak8963_to_accel(cal);
     }
     const double heading_raw = tilt_compensated_heading(raw, up, max_pitch_deg / kDeg);
     const double heading_cal = tilt_compensated_heading(cal, up, max_pitch_deg / kDeg);
@@ -392,10 +395,19 @@ int main(int argc, char** argv) {
       static_cast<long long>(with_accel), max_accel_deviation, g, rate_gate,
       static_cast<long long>(static_enough), max_pitch_deg,
       static_cast<long long>(level_enough), error_calibrated.size());
-  std::printf("  magnetometer frame: %s\n",
-              mag_frame == "ak8963"
-                  ? "AK8963, mapped to the accelerometer's after calibration"
-                  : "same as the accelerometer's");
+  const char* raw_frame = mag_frame == "ak8963" ? "AK8963, mapped to the accelerometer's"
+                                                : "same as the accelerometer's";
+  if (calibration.alignment) {
+    std::printf(
+        "  magnetometer frame: calibrated by the calibration's alignment R into the "
+        "accelerometer's; raw: %s\n",
+        raw_frame);
+  } else {
+    std::printf("  magnetometer frame: %s\n",
+                mag_frame == "ak8963"
+                    ? "AK8963, mapped to the accelerometer's after calibration"
+                    : "same as the accelerometer's");
+  }
   if (!have_truth || error_calibrated.empty()) return 0;
   std::printf("heading error against truth, degrees%s:\n",
               remove_offset ? " (after removing the mean offset)" : "");

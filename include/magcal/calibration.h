@@ -1,20 +1,25 @@
 // magcal: the calibration model, stated once.
 //
-//   h = W (m - b)
+//   h = R W (m - b)
 //
 //   m  raw magnetometer sample, 3-vector, in the input's units (uT, gauss, counts...).
 //   b  hard-iron offset, 3-vector, in the same units as m. It is SUBTRACTED from the raw
 //      sample. (ArduPilot's COMPASS_OFS is added instead: its offset is -b.)
 //   W  soft-iron matrix, 3x3, symmetric positive definite. It maps raw units to
 //      calibrated units.
+//   R  alignment: the rotation from the magnetometer's frame to the accelerometer's
+//      (orthonormal, det +1). Only a fit that also sees gravity can estimate it (the dip
+//      between gravity and the field is fixed at one place); otherwise it is absent and
+//      R = I: h stays in the magnetometer's own frame.
 //   h  calibrated field. When the sensor turns in a uniform field, |h| is constant and
-//      equals field_strength.
+//      equals field_strength (R does not change |h|).
 //
 // Why W is symmetric: the fit sees only |h|, and |R W (m - b)| = |W (m - b)| for every
 // rotation R. Any general matrix A factors as A = R W (polar decomposition) with W =
 // sqrt(A^T A) symmetric positive definite, so the rotation part R is not observable from
 // magnitude alone. We fix it to the identity: W is then the unique correction that does
-// not rotate the sensor frame.
+// not rotate the sensor frame. The accelerometer makes R observable: the fit that uses it
+// estimates R separately (Calibration::alignment) and W stays symmetric.
 //
 // Scale: when the field strength is given (magcal_fit --field F), W maps raw units to the
 // units of F and field_strength = F. Otherwise W is normalised to det(W) = 1, so
@@ -33,9 +38,29 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <string>
 
 namespace magcal {
+
+// Where a calibration's dip angle comes from.
+enum class DipSource {
+  kEstimated,  // fitted from the data (magnetometer with accelerometer)
+  kGiven,      // given by the user (e.g. from the World Magnetic Model)
+};
+
+// The dip (inclination) of the local field: the angle from the horizontal plane down to
+// the field, in degrees, -90 to 90; positive where the field points below the horizon
+// (the northern hemisphere), as the World Magnetic Model's I. The angle between the
+// calibrated field and gravity (down) is 90 - degrees.
+struct Dip {
+  double degrees = 0.0;
+  DipSource source = DipSource::kEstimated;
+};
+
+inline const char* to_string(DipSource source) {
+  return source == DipSource::kGiven ? "given" : "estimated";
+}
 
 struct Calibration {
   // b: hard-iron offset, in the input's units. Subtracted from the raw sample.
@@ -48,15 +73,31 @@ struct Calibration {
   std::string raw_units;
   // Units of the calibrated output: those of --field when given, else raw_units.
   std::string field_units;
+  // R: rotation from the magnetometer's frame to the accelerometer's, when a fit
+  // estimated it; absent means R = I (h in the magnetometer's frame). Validate() checks
+  // that it is a rotation (orthonormal, det +1, to kAlignmentTolerance).
+  std::optional<Eigen::Matrix3d> alignment;
+  // The local field's dip, when a fit estimated it or the user gave it. Not used by
+  // apply(): it describes the field, for a consumer that checks it.
+  std::optional<Dip> dip;
 
-  // h = W (m - b) for one raw sample m.
-  Eigen::Vector3d apply(const Eigen::Vector3d& raw) const {
-    return soft_iron * (raw - offset);
+  // R, the identity when alignment is absent.
+  Eigen::Matrix3d rotation() const {
+    return alignment ? *alignment : Eigen::Matrix3d::Identity().eval();
   }
 
-  // h = W (m - b) for each column of a 3xN batch of raw samples.
+  // h = R W (m - b) for one raw sample m (R applied last: exactly R times the h of the
+  // same calibration without alignment).
+  Eigen::Vector3d apply(const Eigen::Vector3d& raw) const {
+    const Eigen::Vector3d h = soft_iron * (raw - offset);
+    return alignment ? (*alignment * h).eval() : h;
+  }
+
+  // h = R W (m - b) for each column of a 3xN batch of raw samples.
   Eigen::Matrix3Xd apply_batch(const Eigen::Ref<const Eigen::Matrix3Xd>& raw) const {
-    return soft_iron * (raw.colwise() - offset);
+    Eigen::Matrix3Xd h = soft_iron * (raw.colwise() - offset);
+    if (alignment) h = *alignment * h;
+    return h;
   }
 
   // M = F W^-1, raw units: the raw samples lie on the ellipsoid m = b + M u, |u| = 1
@@ -76,10 +117,15 @@ struct Calibration {
   static constexpr double kMaxFieldStrength = 1e21;   // calibrated units
   static constexpr double kMinSoftIronScale = 1e-41;  // largest |W_ij|, lower bound
   static constexpr double kMaxSoftIronScale = 1e41;   // largest |W_ij|, upper bound
+  // Largest |(R^T R - I)_ij| accepted for the alignment. A rotation
+  // written with 6 decimals stays within it; |R x| then differs from |x| by at most
+  // about 1e-5 relative (a heading change below 0.001 deg).
+  static constexpr double kAlignmentTolerance = 1e-5;
 
   // True when every number is finite and within the bounds above, W is symmetric (to
-  // 1e-9 relative) and positive definite, and field_strength > 0. Otherwise false, with
-  // the reason in *error.
+  // 1e-9 relative) and positive definite, field_strength > 0, the alignment (when
+  // present) is a rotation and the dip (when present) is within -90 to 90 degrees.
+  // Otherwise false, with the reason, naming the field, in *error.
   bool Validate(std::string* error) const {
     auto fail = [error](const std::string& why) {
       if (error != nullptr) *error = why;
@@ -117,6 +163,44 @@ struct Calibration {
                                                                Eigen::EigenvaluesOnly);
     if (!(eigen.eigenvalues().minCoeff() > 1e-12 * scale)) {
       return fail("soft_iron is not positive definite");
+    }
+    return ValidateAlignmentAndDip(error);
+  }
+
+  // The part of Validate() for alignment and dip.
+  bool ValidateAlignmentAndDip(std::string* error) const {
+    auto fail = [error](const std::string& why) {
+      if (error != nullptr) *error = why;
+      return false;
+    };
+    auto number = [](double value) {
+      char text[24];
+      std::snprintf(text, sizeof(text), "%.3g", value);
+      return std::string(text);
+    };
+    if (alignment) {
+      const Eigen::Matrix3d& r = *alignment;
+      if (!r.allFinite()) return fail("alignment has a non-finite value");
+      const double off =
+          (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+      if (!(off <= kAlignmentTolerance)) {
+        return fail("alignment is not a rotation: R^T R differs from the identity by " +
+                    number(off) + " (at most " + number(kAlignmentTolerance) + ")");
+      }
+      // Orthonormal, so det R is +-1 (to the tolerance): -1 is a reflection.
+      const double det = r.determinant();
+      if (!(det > 0.0)) {
+        return fail("alignment is not a rotation: its determinant is " + number(det) +
+                    " (a reflection: an axis is flipped), a rotation's is +1");
+      }
+    }
+    if (dip) {
+      if (!(std::fabs(dip->degrees) <= 90.0)) {
+        return fail("dip must be a finite angle between -90 and 90 degrees");
+      }
+      if (dip->source != DipSource::kEstimated && dip->source != DipSource::kGiven) {
+        return fail("dip has an unknown source");
+      }
     }
     return true;
   }

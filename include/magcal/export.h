@@ -1,10 +1,17 @@
 // Calibrations written for other programs: a C header of floats for firmware.
 //
-// The header defines exactly these macros, in calibrated = W (raw - b) form (the model in
-// calibration.h), as brace initialisers of plain C floats:
+// The header defines exactly these macros, in calibrated = R W (raw - b) form (the model
+// in calibration.h), as brace initialisers of plain C floats:
 //   MAGCAL_CAL_OFFSET          {bx, by, bz}                 b, raw units, subtracted
 //   MAGCAL_CAL_SOFT_IRON       {{w00,w01,w02},{w10,...},...} W, row-major
+//   MAGCAL_CAL_ALIGNMENT       {{r00,r01,r02},{r10,...},...} R, row-major, applied after
+//   W;
+//                                                           the identity when the
+//                                                           calibration has no alignment
 //   MAGCAL_CAL_FIELD_STRENGTH  f                            |h|, calibrated units
+// MAGCAL_CAL_ALIGNMENT is always defined, so that code written once applies R W (raw - b)
+// whether or not a fit estimated R; headers written before it existed lack it (firmware/
+// takes R = I then).
 // e.g.  static const float offset[3] = MAGCAL_CAL_OFFSET;
 // It is guarded by MAGCAL_CALIBRATION_DATA_H_ and carries a comment with the fit's date,
 // sample count, model, predicted heading error and units. Each number is the float

@@ -1,6 +1,6 @@
 // Calibration and fit summary as JSON, and files of it (load_calibration(),
-// save_calibration()). The format is versioned by a "format" key ("magcal-calibration/1")
-// and documented in docs/json_format.md. nlohmann-json stays inside src/.
+// save_calibration()). The format is versioned by a "format" key ("magcal-calibration/1"
+// or "/2") and documented in docs/json_format.md. nlohmann-json stays inside src/.
 #ifndef MAGCAL_JSON_H_
 #define MAGCAL_JSON_H_
 
@@ -12,7 +12,17 @@
 
 namespace magcal {
 
-inline constexpr const char* kCalibrationFormat = "magcal-calibration/1";
+// The format versions. Version 2 adds the optional "alignment" (R) and "dip_deg" /
+// "dip_source". to_json() writes version 1 when the calibration has neither, so that a
+// file without them stays readable by a magcal that knows only version 1, and version 2
+// otherwise; the loader reads both.
+inline constexpr const char* kCalibrationFormatV1 = "magcal-calibration/1";
+inline constexpr const char* kCalibrationFormatV2 = "magcal-calibration/2";
+// The version to_json() writes for `calibration`.
+inline const char* calibration_format(const Calibration& calibration) {
+  return calibration.alignment || calibration.dip ? kCalibrationFormatV2
+                                                  : kCalibrationFormatV1;
+}
 
 // Calibration alone, plus the summary and read-report fields when given (nullable).
 // With the samples the summary was fitted to, "fit" also lists the input lines of the
@@ -22,8 +32,9 @@ std::string to_json(const Calibration& calibration, const FitSummary* summary = 
                     const ReadReport* read_report = nullptr,
                     const Samples* samples = nullptr);
 
-// Parses and validates a calibration: format version, finite numbers, symmetric
-// positive-definite soft_iron, positive field_strength. On failure returns false with
+// Parses and validates a calibration: format version (1 or 2), finite numbers, symmetric
+// positive-definite soft_iron, positive field_strength, and in version 2 the alignment
+// (a rotation) and the dip. On failure returns false with
 // a reason naming the field in *error.
 bool calibration_from_json(const std::string& text, Calibration* calibration,
                            std::string* error);

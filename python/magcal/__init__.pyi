@@ -15,7 +15,7 @@ _Array = npt.ArrayLike
 _Float64 = npt.NDArray[np.float64]
 
 class Calibration:
-    """A hard/soft-iron calibration: h = W (m - b)."""
+    """A calibration: h = R W (m - b)."""
 
     def __init__(
         self,
@@ -24,11 +24,20 @@ class Calibration:
         field_strength: float,
         raw_units: str = "",
         field_units: str = "",
+        alignment: Optional[_Array] = None,
+        dip_deg: Optional[float] = None,
+        dip_source: Optional[str] = None,
     ) -> None: ...
     @property
     def offset(self) -> _Float64: ...
     @property
     def soft_iron(self) -> _Float64: ...
+    @property
+    def alignment(self) -> Optional[_Float64]: ...
+    @property
+    def dip_deg(self) -> Optional[float]: ...
+    @property
+    def dip_source(self) -> Optional[str]: ...
     @property
     def field_strength(self) -> float: ...
     @property

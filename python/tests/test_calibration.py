@@ -66,7 +66,7 @@ def test_a_recording_in_progress_is_never_replaced(fit, tmp_path):
     "edit,pattern",
     [
         (lambda j: j.pop("offset"), "missing field 'offset'"),
-        (lambda j: j.update(format="magcal-calibration/2"), "written by a newer magcal"),
+        (lambda j: j.update(format="magcal-calibration/3"), "written by a newer magcal"),
         (lambda j: j["soft_iron"][0].__setitem__(1, 5.0), "soft_iron is not symmetric"),
         (lambda j: j.update(field_strength=-1), "field 'field_strength' must be positive"),
         (lambda j: j["offset"].__setitem__(2, "x"), r"field 'offset\[2\]' must be a number"),
@@ -120,3 +120,64 @@ def test_c_header_matches_magcal_fit(fit, magcal_fit_tool):
     differ = [a for a, b in zip(ours.splitlines(), stdout.splitlines()) if a != b]
     assert len(ours.splitlines()) == len(stdout.splitlines())
     assert all("Z" in line for line in differ) and len(differ) <= 1
+
+
+# The AK8963 -> MPU-9250 accelerometer axes: a rotation with exact entries.
+AK8963_TO_ACCEL = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+def test_alignment_and_dip(fit, tmp_path):
+    cal = fit.calibration
+    assert cal.alignment is None and cal.dip_deg is None and cal.dip_source is None
+    assert json.loads(cal.to_json())["format"] == "magcal-calibration/1"
+    aligned = magcal.Calibration(cal.offset, cal.soft_iron, cal.field_strength,
+                                 cal.raw_units, cal.field_units,
+                                 alignment=AK8963_TO_ACCEL, dip_deg=64.25,
+                                 dip_source="estimated")
+    np.testing.assert_array_equal(aligned.alignment, AK8963_TO_ACCEL)
+    assert aligned.dip_deg == 64.25 and aligned.dip_source == "estimated"
+    assert not aligned.alignment.flags.writeable
+    # h = R W (m - b): R times the calibration without it, one sample and a batch.
+    raw = magcal.read(SAMPLE).raw[:100]
+    np.testing.assert_array_equal(aligned.apply(raw), cal.apply(raw) @ AK8963_TO_ACCEL.T)
+    np.testing.assert_array_equal(aligned.apply(raw[7]), AK8963_TO_ACCEL @ cal.apply(raw[7]))
+    # Version 2 round trips exactly (JSON, file, pickle); it is not equal to cal.
+    text = aligned.to_json()
+    assert json.loads(text)["format"] == "magcal-calibration/2"
+    assert json.loads(text)["dip_source"] == "estimated"
+    assert magcal.Calibration.from_json(text) == aligned
+    assert aligned != cal
+    assert pickle.loads(pickle.dumps(aligned)) == aligned
+    aligned.save(tmp_path / "v2.json")
+    assert magcal.Calibration.load(tmp_path / "v2.json") == aligned
+    assert "alignment=[[0.0, 1.0, 0.0]" in repr(aligned)
+    assert "dip_source='estimated'" in repr(aligned)
+    header = aligned.to_c_header(date_utc="2026-01-02T03:04:05Z")
+    assert ("#define MAGCAL_CAL_ALIGNMENT {{0.0f, 1.0f, 0.0f}, {1.0f, 0.0f, 0.0f}, "
+            "{0.0f, 0.0f, -1.0f}}") in header
+
+
+def test_alignment_is_validated():
+    with pytest.raises(ValueError, match="alignment is not a rotation: its determinant"):
+        magcal.Calibration([0, 0, 0], np.eye(3), 1.0, alignment=np.diag([1.0, 1.0, -1.0]))
+    with pytest.raises(ValueError, match="alignment is not a rotation: R.T R differs"):
+        magcal.Calibration([0, 0, 0], np.eye(3), 1.0, alignment=np.eye(3) * 1.01)
+    with pytest.raises(ValueError, match="alignment must be a 3 x 3"):
+        magcal.Calibration([0, 0, 0], np.eye(3), 1.0, alignment=np.eye(2))
+    with pytest.raises(ValueError, match="dip_deg and dip_source go together"):
+        magcal.Calibration([0, 0, 0], np.eye(3), 1.0, dip_deg=60.0)
+    with pytest.raises(ValueError, match="expected 'estimated' or 'given'"):
+        magcal.Calibration([0, 0, 0], np.eye(3), 1.0, dip_deg=60.0, dip_source="wmm")
+    with pytest.raises(ValueError, match="dip must be"):
+        magcal.Calibration([0, 0, 0], np.eye(3), 1.0, dip_deg=95.0, dip_source="given")
+    given = magcal.Calibration([0, 0, 0], np.eye(3), 1.0, dip_deg=-30.0, dip_source="given")
+    assert given.alignment is None and given.dip_source == "given"
+
+
+def test_version_1_with_alignment_is_refused(fit):
+    data = json.loads(fit.calibration.to_json())
+    data["alignment"] = AK8963_TO_ACCEL.tolist()
+    with pytest.raises(ValueError, match="'alignment' needs format 'magcal-calibration/2'"):
+        magcal.Calibration.from_json(json.dumps(data))
+    data["format"] = "magcal-calibration/2"
+    assert magcal.Calibration.from_json(json.dumps(data)).alignment is not None

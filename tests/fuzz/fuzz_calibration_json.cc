@@ -31,5 +31,16 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   check(again.field_strength == calibration.field_strength);
   check(again.raw_units == calibration.raw_units);
   check(again.field_units == calibration.field_units);
+  check(again.alignment == calibration.alignment);
+  check(again.dip.has_value() == calibration.dip.has_value());
+  if (calibration.dip) {
+    check(again.dip->degrees == calibration.dip->degrees);
+    check(again.dip->source == calibration.dip->source);
+  }
+  // A file without alignment and dip is version 1, readable by an older magcal.
+  const std::string v1 =
+      std::string("{\n  \"format\": \"") + magcal::kCalibrationFormatV1;
+  check((magcal::to_json(calibration).rfind(v1, 0) == 0) ==
+        (!calibration.alignment && !calibration.dip));
   return 0;
 }

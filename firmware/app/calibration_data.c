@@ -19,10 +19,22 @@
     "calibration header must define MAGCAL_CAL_OFFSET, MAGCAL_CAL_SOFT_IRON and MAGCAL_CAL_FIELD_STRENGTH"
 #endif
 
+/* MAGCAL_CAL_ALIGNMENT (R) is in every header magcal_fit writes now, the identity when no
+ * alignment was estimated; a header written before it existed has none: R = I. */
+#ifdef MAGCAL_CAL_ALIGNMENT
+#define CALIBRATION_ALIGNED 1u
+#define CALIBRATION_ALIGNMENT MAGCAL_CAL_ALIGNMENT
+#else
+#define CALIBRATION_ALIGNED 0u
+#define CALIBRATION_ALIGNMENT                                    \
+  {                                                              \
+    {1.0f, 0.0f, 0.0f}, {0.0f, 1.0f, 0.0f}, { 0.0f, 0.0f, 1.0f } \
+  }
+#endif
+
 const FirmwareCalibration kCompiledCalibration = {
-    MAGCAL_CAL_OFFSET,
-    MAGCAL_CAL_SOFT_IRON,
-    MAGCAL_CAL_FIELD_STRENGTH,
+    MAGCAL_CAL_OFFSET,   MAGCAL_CAL_SOFT_IRON,  MAGCAL_CAL_FIELD_STRENGTH,
+    CALIBRATION_ALIGNED, CALIBRATION_ALIGNMENT,
 };
 
 const FirmwareCalibration* calibration_compiled(void) {

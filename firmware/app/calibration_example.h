@@ -3,7 +3,9 @@
  * 20-30 uT hard-iron offset and a few percent of soft iron), not a real board's fit: fit
  * your own from this firmware's raw output and pass it with
  *   cmake -DMAGCAL_FIRMWARE_CALIBRATION=/path/to/cal.h ...
- * Model: h = W (m - b); b in raw units (uT), subtracted; W row-major, symmetric. */
+ * Model: h = W (m - b); b in raw units (uT), subtracted; W row-major, symmetric. It has
+ * no MAGCAL_CAL_ALIGNMENT, as headers written before it existed: the firmware then takes
+ * R = I (calibration_data.c). */
 #ifndef MAGCAL_CALIBRATION_DATA_H_
 #define MAGCAL_CALIBRATION_DATA_H_
 

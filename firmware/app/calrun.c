@@ -224,7 +224,32 @@ static void report_result(const MagfitResult* result, CalrunSink* sink) {
   emit(sink, line);
 }
 
-/* The $CALR line, and the calibration's $CALB and $CALW when there is one. */
+/* An alignment other than the identity (only a compiled-in header has one) as a message
+ * after $CALW: "# alignment R: r00,r01,...,r22" (row-major, 6 decimals). A message, not a
+ * $CAL line, so that every host of protocol 2 shows it and none counts it as garbage;
+ * the calibrated output is R W (m - b). */
+static void emit_alignment(const FirmwareCalibration* calibration, CalrunSink* sink) {
+  if (!calibration->aligned) return;
+  int identity = 1;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      if (calibration->alignment[i][j] != (i == j ? 1.0f : 0.0f)) identity = 0;
+    }
+  }
+  if (identity) return;
+  char line[LINE_CAPACITY];
+  Text text = {line, MAGCAL_PROTOCOL_MAX_LINE + 1, 0};
+  line[0] = '\0';
+  text_append(&text, "# alignment R: ");
+  for (int i = 0; i < 9; ++i) {
+    if (i > 0) text_append(&text, ",");
+    text_append_number(&text, calibration->alignment[i / 3][i % 3], 6);
+  }
+  emit(sink, line);
+}
+
+/* The $CALR line, and the calibration's $CALB and $CALW (and its alignment) when there
+ * is one. */
 static void emit_calibration(magcal_cal_origin origin, magcal_cal_status status,
                              uint32_t samples, uint32_t cells_covered, float heading_deg,
                              const FirmwareCalibration* calibration, CalrunSink* sink) {
@@ -248,6 +273,7 @@ static void emit_calibration(magcal_cal_origin origin, magcal_cal_status status,
   const float upper[6] = {w[0][0], w[0][1], w[0][2], w[1][1], w[1][2], w[2][2]};
   memcpy(line.values, upper, sizeof upper);
   emit_cal(sink, &line);
+  emit_alignment(calibration, sink);
 }
 
 static void save(Calrun* run, const MagfitResult* result, CalrunSink* sink) {

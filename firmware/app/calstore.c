@@ -20,6 +20,21 @@ uint32_t calstore_crc32(const void* data, uint32_t bytes) {
   return crc ^ 0xFFFFFFFFu;
 }
 
+/* R^T R = I to 1e-4 per entry, det R > 0. */
+static int alignment_is_rotation(const float (*r)[3]) {
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      if (!(fabsf(r[i][j]) <= 1.0001f)) return 0; /* also refuses NaN */
+      const float dot = r[0][i] * r[0][j] + r[1][i] * r[1][j] + r[2][i] * r[2][j];
+      if (!(fabsf(dot - (i == j ? 1.0f : 0.0f)) <= 1e-4f)) return 0;
+    }
+  }
+  const float det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1]) -
+                    r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0]) +
+                    r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+  return det > 0.0f;
+}
+
 int calstore_calibration_valid(const FirmwareCalibration* c) {
   const float(*w)[3] = c->soft_iron;
   float largest = 0.0f;
@@ -31,6 +46,9 @@ int calstore_calibration_valid(const FirmwareCalibration* c) {
     }
   }
   if (!(c->field_strength > 0.0f) || !(c->field_strength < INFINITY)) return 0;
+  if (c->aligned > 1u || (c->aligned == 1u && !alignment_is_rotation(c->alignment))) {
+    return 0;
+  }
   /* Symmetric to float rounding of the fit's symmetrisation. */
   for (int i = 0; i < 3; ++i) {
     for (int j = i + 1; j < 3; ++j) {
@@ -45,10 +63,33 @@ int calstore_calibration_valid(const FirmwareCalibration* c) {
   return w[0][0] > 0.0f && minor2 > 0.0f && det > 0.0f;
 }
 
+/* A version 1 record (its bytes at `bytes`) as a version 2 one with aligned = 0 and the
+ * alignment zero, as the on-device fit leaves it; the CRC checked over its own 76 bytes
+ * (TORN when it fails). */
+static CalstoreStatus read_version_1(const uint8_t* bytes, CalstoreRecord* record) {
+  uint32_t crc;
+  memcpy(&crc, bytes + CALSTORE_VERSION_1_LENGTH, sizeof crc);
+  if (calstore_crc32(bytes, CALSTORE_VERSION_1_LENGTH) != crc) return CALSTORE_TORN;
+  const size_t common = offsetof(CalstoreRecord, calibration.aligned); /* 64 */
+  memset(record, 0, sizeof *record);
+  memcpy(record, bytes, common);
+  memcpy(&record->predicted_heading_error_deg, bytes + common, 4);
+  memcpy(&record->coverage, bytes + common + 4, 4);
+  memcpy(&record->samples, bytes + common + 8, 4);
+  record->crc = crc;
+  if (!calstore_calibration_valid(&record->calibration)) return CALSTORE_INVALID;
+  return CALSTORE_OK;
+}
+
 /* What one sector holds. */
 static CalstoreStatus read_slot(const CalstoreFlash* flash, uint32_t address,
                                 CalstoreRecord* record) {
-  memcpy(record, flash->read(flash->context, address), sizeof *record);
+  const uint8_t* bytes = flash->read(flash->context, address);
+  memcpy(record, bytes, sizeof *record);
+  if (record->magic == CALSTORE_MAGIC && record->version == CALSTORE_VERSION_1 &&
+      record->length == CALSTORE_VERSION_1_LENGTH) {
+    return read_version_1(bytes, record);
+  }
   if (record->magic != CALSTORE_MAGIC) {
     /* Blank (erased flash reads 0xFF) or a cut that left the magic unwritten. */
     const uint8_t* bytes = (const uint8_t*)record;

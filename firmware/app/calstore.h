@@ -7,17 +7,21 @@
  * valid record with the larger sequence number. A blank sector, a torn record (a cut
  * during the write or the erase: the CRC fails), a record of another version, or one
  * whose numbers are not a calibration count as no record; with neither sector holding a
- * valid one the device has "no calibration". Clear erases both sectors.
+ * valid one the device has "no calibration". Clear erases both sectors. A version 1
+ * record (firmware before the alignment) still loads, with aligned = 0 (R = I).
  *
  * Hardware independent: the flash is reached through CalstoreFlash (on the LPC1768, the
  * IAP ROM calls of firmware/lpc1768/iap.h; in the host tests, a simulated flash).
  * Record layout (little-endian, at the start of its sector, padded with 0xFF to the
- * 256-byte page that the IAP writes at a minimum):
- *   0  u32 magic 0x4C41434D ("MCAL")   4  u16 version (1)   6  u16 length (76)
+ * 256-byte page that the IAP writes at a minimum), version 2:
+ *   0  u32 magic 0x4C41434D ("MCAL")   4  u16 version (2)   6  u16 length (116)
  *   8  u32 sequence                    12 13 x f32 calibration (offset, W row-major,
  *                                          field strength; calibration.h)
- *   64 f32 predicted heading error, deg   68 f32 coverage   72 u32 samples fitted
- *   76 u32 CRC-32 (IEEE 802.3, as zlib) of bytes 0..75
+ *   64 u32 aligned (0 or 1)            68 9 x f32 alignment R, row-major
+ *   104 f32 predicted heading error, deg  108 f32 coverage  112 u32 samples fitted
+ *   116 u32 CRC-32 (IEEE 802.3, as zlib) of bytes 0..115
+ * Version 1 (read, never written): bytes 0..63 as above with version 1 and length 76,
+ * then 64 f32 heading error, 68 f32 coverage, 72 u32 samples, 76 u32 CRC of 0..75.
  */
 #ifndef MAGCAL_FIRMWARE_CALSTORE_H_
 #define MAGCAL_FIRMWARE_CALSTORE_H_
@@ -31,7 +35,10 @@ extern "C" {
 #endif
 
 #define CALSTORE_MAGIC 0x4C41434Du
-#define CALSTORE_VERSION 1u
+#define CALSTORE_VERSION 2u
+/* The layout before the alignment: still loaded (calstore_load). */
+#define CALSTORE_VERSION_1 1u
+#define CALSTORE_VERSION_1_LENGTH 76u
 /* The smallest amount the IAP "Copy RAM to flash" command writes (UM10360 ch. 32). */
 #define CALSTORE_PAGE_BYTES 256u
 
@@ -76,7 +83,7 @@ typedef enum {
   CALSTORE_OK = 0,
   CALSTORE_EMPTY,         /* no record: both sectors blank (or never written) */
   CALSTORE_TORN,          /* a record whose CRC fails: a write or erase was cut */
-  CALSTORE_OLD_VERSION,   /* a record of another layout version */
+  CALSTORE_OLD_VERSION,   /* a record of a layout version other than 1 and 2 */
   CALSTORE_INVALID,       /* the CRC holds but the numbers are not a calibration */
   CALSTORE_FLASH_ERROR,   /* erase or program failed (see the status it returned) */
   CALSTORE_VERIFY_FAILED, /* the record read back differs from what was written */
@@ -105,7 +112,8 @@ CalstoreStatus calstore_clear(const CalstoreFlash* flash, const CalstoreLayout* 
 uint32_t calstore_crc32(const void* data, uint32_t bytes);
 
 /* 1 when the numbers are a usable calibration: finite, field strength > 0, W symmetric
- * and positive definite. */
+ * and positive definite, aligned 0 or 1 and, when 1, R a rotation (orthonormal to 1e-4,
+ * float rounding of the header's 9 digits with margin; det > 0). */
 int calstore_calibration_valid(const FirmwareCalibration* calibration);
 
 const char* calstore_status_name(CalstoreStatus status);

@@ -441,9 +441,11 @@ void streamer_command(Streamer* streamer, char command) {
                                            : "# no calibration compiled in");
       } else {
         streamer->settings.calibrated = !streamer->settings.calibrated;
-        text = message_begin(streamer, streamer->settings.calibrated
-                                           ? "# calibrated output on: h = W (m - b)"
-                                           : "# calibrated output off: raw uT");
+        text = message_begin(streamer, !streamer->settings.calibrated
+                                           ? "# calibrated output off: raw uT"
+                                       : active_calibration(streamer)->aligned
+                                           ? "# calibrated output on: h = R W (m - b)"
+                                           : "# calibrated output on: h = W (m - b)");
       }
       break;
     case 'f':

@@ -1,9 +1,10 @@
-// The on-device calibration h = W (m - b) and the compiled-in header.
+// The on-device calibration h = R W (m - b) and the compiled-in header.
 #include "calibration.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 
 #include "calibration_example.h"
@@ -41,6 +42,42 @@ TEST(FirmwareCalibrationTest, ApplyMatchesTheModelInDouble) {
   }
 }
 
+// h = R W (m - b): with aligned set, R times the result without it (float rounding
+// only); a zero-initialised calibration has no alignment.
+TEST(FirmwareCalibrationTest, AlignmentRotatesTheCalibratedField) {
+  FirmwareCalibration c{};
+  const float w[3][3] = {
+      {1.02f, 0.01f, -0.02f}, {0.01f, 0.98f, 0.03f}, {-0.02f, 0.03f, 1.0f}};
+  std::memcpy(c.soft_iron, w, sizeof w);
+  c.offset[0] = 20.0f;
+  c.offset[2] = -30.0f;
+  c.field_strength = 48.5f;
+  const float raw[3] = {31.0f, -22.5f, 4.0f};
+  float plain[3], rotated[3];
+  calibration_apply(&c, raw, plain);
+  // The AK8963 -> accelerometer axes: exact in float.
+  const float p[3][3] = {{0.0f, 1.0f, 0.0f}, {1.0f, 0.0f, 0.0f}, {0.0f, 0.0f, -1.0f}};
+  c.aligned = 1u;
+  std::memcpy(c.alignment, p, sizeof p);
+  calibration_apply(&c, raw, rotated);
+  EXPECT_EQ(rotated[0], plain[1]);
+  EXPECT_EQ(rotated[1], plain[0]);
+  EXPECT_EQ(rotated[2], -plain[2]);
+  // A general rotation: within float rounding of R times the plain result.
+  const double angle = 0.3;
+  const float r[3][3] = {
+      {1.0f, 0.0f, 0.0f},
+      {0.0f, static_cast<float>(std::cos(angle)), static_cast<float>(-std::sin(angle))},
+      {0.0f, static_cast<float>(std::sin(angle)), static_cast<float>(std::cos(angle))}};
+  std::memcpy(c.alignment, r, sizeof r);
+  calibration_apply(&c, raw, rotated);
+  for (int row = 0; row < 3; ++row) {
+    double expected = 0;
+    for (int col = 0; col < 3; ++col) expected += double{r[row][col]} * plain[col];
+    EXPECT_NEAR(rotated[row], expected, 1e-5);
+  }
+}
+
 TEST(FirmwareCalibrationTest, CompiledInCalibrationIsTheExampleHeader) {
   const float offset[3] = MAGCAL_CAL_OFFSET;
   const float soft_iron[3][3] = MAGCAL_CAL_SOFT_IRON;
@@ -52,6 +89,8 @@ TEST(FirmwareCalibrationTest, CompiledInCalibrationIsTheExampleHeader) {
     }
   }
   EXPECT_EQ(kCompiledCalibration.field_strength, MAGCAL_CAL_FIELD_STRENGTH);
+  // The example predates MAGCAL_CAL_ALIGNMENT: R = I, not applied.
+  EXPECT_EQ(kCompiledCalibration.aligned, 0u);
 }
 
 }  // namespace

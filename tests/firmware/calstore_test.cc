@@ -27,11 +27,13 @@ static_assert(offsetof(CalstoreRecord, version) == 4);
 static_assert(offsetof(CalstoreRecord, length) == 6);
 static_assert(offsetof(CalstoreRecord, sequence) == 8);
 static_assert(offsetof(CalstoreRecord, calibration) == 12);
-static_assert(offsetof(CalstoreRecord, predicted_heading_error_deg) == 64);
-static_assert(offsetof(CalstoreRecord, coverage) == 68);
-static_assert(offsetof(CalstoreRecord, samples) == 72);
-static_assert(offsetof(CalstoreRecord, crc) == 76);
-static_assert(sizeof(CalstoreRecord) == 80);
+static_assert(offsetof(CalstoreRecord, calibration.aligned) == 64);
+static_assert(offsetof(CalstoreRecord, calibration.alignment) == 68);
+static_assert(offsetof(CalstoreRecord, predicted_heading_error_deg) == 104);
+static_assert(offsetof(CalstoreRecord, coverage) == 108);
+static_assert(offsetof(CalstoreRecord, samples) == 112);
+static_assert(offsetof(CalstoreRecord, crc) == 116);
+static_assert(sizeof(CalstoreRecord) == 120);
 
 FirmwareCalibration calibration(float scale) {
   FirmwareCalibration c{};
@@ -164,6 +166,70 @@ CalstoreRecord good_record(uint32_t sequence) {
   return r;
 }
 
+// A rotation about z by 0.1 rad, in float.
+void set_alignment(FirmwareCalibration* c) {
+  const float s = std::sin(0.1f), k = std::cos(0.1f);
+  const float r[3][3] = {{k, -s, 0.0f}, {s, k, 0.0f}, {0.0f, 0.0f, 1.0f}};
+  c->aligned = 1u;
+  std::memcpy(c->alignment, r, sizeof r);
+}
+
+TEST(Calstore, AnAlignedCalibrationComesBack) {
+  SimFlash sim;
+  FirmwareCalibration aligned = calibration(1.0f);
+  set_alignment(&aligned);
+  ASSERT_EQ(save(sim, aligned), CALSTORE_OK);
+  CalstoreRecord record;
+  ASSERT_EQ(load(sim, &record), CALSTORE_OK);
+  EXPECT_EQ(record.version, CALSTORE_VERSION);
+  ExpectSame(record.calibration, aligned);
+  FirmwareCalibration reflected = aligned;
+  reflected.alignment[2][2] = -1.0f;
+  EXPECT_EQ(save(sim, reflected), CALSTORE_INVALID);
+}
+
+// The bytes a firmware before the alignment wrote (version 1, 76 bytes under the CRC):
+// they load as that calibration with aligned = 0, and the next save writes version 2
+// beside them and wins.
+TEST(Calstore, AVersion1RecordStillLoads) {
+  SimFlash sim;
+  const FirmwareCalibration c = calibration(1.0f);
+  uint8_t v1[80];
+  const uint32_t magic = CALSTORE_MAGIC, sequence = 41, samples = 2900;
+  const uint16_t version = 1, length = 76;
+  const float heading = 0.07f, coverage = 0.91f;
+  std::memcpy(v1 + 0, &magic, 4);
+  std::memcpy(v1 + 4, &version, 2);
+  std::memcpy(v1 + 6, &length, 2);
+  std::memcpy(v1 + 8, &sequence, 4);
+  std::memcpy(v1 + 12, c.offset, 12);
+  std::memcpy(v1 + 24, c.soft_iron, 36);
+  std::memcpy(v1 + 60, &c.field_strength, 4);
+  std::memcpy(v1 + 64, &heading, 4);
+  std::memcpy(v1 + 68, &coverage, 4);
+  std::memcpy(v1 + 72, &samples, 4);
+  const uint32_t crc = calstore_crc32(v1, 76);
+  std::memcpy(v1 + 76, &crc, 4);
+  std::vector<uint8_t>& bytes = sim.sector(kDefaultCalstoreLayout.sector[0]);
+  std::memcpy(bytes.data(), v1, sizeof v1);
+  CalstoreRecord record;
+  ASSERT_EQ(load(sim, &record), CALSTORE_OK);
+  ExpectSame(record.calibration, c);  // aligned = 0, as the on-device fit leaves it
+  EXPECT_EQ(record.sequence, 41u);
+  EXPECT_EQ(record.samples, 2900u);
+  EXPECT_EQ(record.predicted_heading_error_deg, heading);
+  EXPECT_EQ(record.coverage, coverage);
+  // A torn version 1 record is torn, not old.
+  bytes[30] ^= 0x01;
+  EXPECT_EQ(load(sim, &record), CALSTORE_TORN);
+  bytes[30] ^= 0x01;
+  ASSERT_EQ(save(sim, calibration(2.0f)), CALSTORE_OK);
+  ASSERT_EQ(load(sim, &record), CALSTORE_OK);
+  EXPECT_EQ(record.version, CALSTORE_VERSION);
+  EXPECT_EQ(record.sequence, 42u);
+  ExpectSame(record.calibration, calibration(2.0f));
+}
+
 TEST(Calstore, TornOldAndInvalidRecordsAreNoCalibration) {
   CalstoreRecord record;
   {
@@ -184,17 +250,21 @@ TEST(Calstore, TornOldAndInvalidRecordsAreNoCalibration) {
   {
     SimFlash sim;  // a future layout
     CalstoreRecord r = good_record(1);
-    r.version = 2;
+    r.version = 3;
     put(sim, 1, r);
     EXPECT_EQ(load(sim, &record), CALSTORE_OLD_VERSION);
   }
-  for (int bad = 0; bad < 4; ++bad) {
+  for (int bad = 0; bad < 7; ++bad) {
     SimFlash sim;  // a CRC that holds over numbers that are not a calibration
     CalstoreRecord r = good_record(1);
     if (bad == 0) r.calibration.offset[0] = std::numeric_limits<float>::quiet_NaN();
     if (bad == 1) r.calibration.field_strength = 0.0f;
     if (bad == 2) r.calibration.soft_iron[0][1] = 0.5f;   // not symmetric
     if (bad == 3) r.calibration.soft_iron[2][2] = -1.0f;  // not positive definite
+    if (bad == 4) r.calibration.aligned = 2u;             // neither 0 nor 1
+    if (bad >= 5) r.calibration.aligned = 1u;
+    if (bad == 5) r.calibration.alignment[2][2] = -1.0f;  // a reflection
+    if (bad == 6) r.calibration.alignment[0][1] = 0.01f;  // not orthonormal
     put(sim, 0, r);
     EXPECT_EQ(load(sim, &record), CALSTORE_INVALID) << bad;
   }

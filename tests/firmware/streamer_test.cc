@@ -755,6 +755,41 @@ TEST(StreamerCalibrationTest, ARefusedRunSavesNothingAndSaysWhatToDo) {
   EXPECT_EQ(on, 50);
 }
 
+// A compiled-in header with an alignment (MAGCAL_CAL_ALIGNMENT): the output is
+// R W (m - b), 'c' says so, and 'g' gives R as a message after $CALW.
+TEST(StreamerCalibrationTest, ACompiledAlignmentIsAppliedAndReported) {
+  FirmwareCalibration calibration = {
+      {21.5f, -30.25f, 12.0f},
+      {{1.1f, 0.05f, -0.02f}, {0.05f, 0.9f, 0.03f}, {-0.02f, 0.03f, 1.0f}},
+      45.0f,
+      1u,
+      {{0.0f, 1.0f, 0.0f}, {1.0f, 0.0f, 0.0f}, {0.0f, 0.0f, -1.0f}}};
+  SimFlash flash;
+  CalHarness h(&flash, &calibration);
+  h.Run(300);
+  const std::vector<Line> on = h.Command('c');
+  ASSERT_EQ(on.size(), 1u);
+  EXPECT_EQ(on[0].text, "# calibrated output on: h = R W (m - b)\r\n");
+  const std::vector<Line> lines = h.Run(500);
+  const auto m = h.MeasuredField_uT();
+  std::array<double, 3> scaled{}, expected{};
+  for (int row = 0; row < 3; ++row) {
+    for (int col = 0; col < 3; ++col) {
+      scaled[row] += calibration.soft_iron[row][col] * (m[col] - calibration.offset[col]);
+    }
+  }
+  expected = {scaled[1], scaled[0], -scaled[2]};
+  const std::vector<Line> samples = SampleLines(lines);
+  ASSERT_FALSE(samples.empty());
+  for (const Line& line : samples) ExpectSampleNear(line.text, expected);
+  const std::vector<Line> got = h.Command('g');
+  ASSERT_EQ(got.size(), 4u);
+  EXPECT_EQ(ParseCal(got[0].text).origin, MAGCAL_CAL_COMPILED_IN);
+  EXPECT_EQ(got[3].text,
+            "# alignment R: 0.000000,1.000000,0.000000,1.000000,0.000000,0.000000,"
+            "0.000000,0.000000,-1.000000\r\n");
+}
+
 TEST(StreamerCalibrationTest, ClearFallsBackToTheCompiledCalibration) {
   SimFlash flash;
   {

@@ -138,7 +138,7 @@ TEST(CHeader, AppliedInCTheHeaderAgreesWithTheLibrary) {
   program += "static const float kRaw[5][3] = {";
   for (int i = 0; i < raw.cols(); ++i) {
     char text[96];
-    std::snprintf(text, sizeof(text), "%s{%.9gf, %.9gf, %.9gf}", i == 0 ? "" : ", ",
+    std::snprintf(text, sizeof(text), "%s{%#.9gf, %#.9gf, %#.9gf}", i == 0 ? "" : ", ",
                   raw(0, i), raw(1, i), raw(2, i));
     program += text;
   }
@@ -159,8 +159,7 @@ int main(void) {
       h[i] = 0.0f;
       for (j = 0; j < 3; ++j) h[i] += kAlignment[i][j] * scaled[j];
     }
-    printf("%a %a %a
-", (double)h[0], (double)h[1], (double)h[2]);
+    printf("%a %a %a\n", (double)h[0], (double)h[1], (double)h[2]);
   }
   return 0;
 }

@@ -226,8 +226,8 @@ static void report_result(const MagfitResult* result, CalrunSink* sink) {
 
 /* An alignment other than the identity (only a compiled-in header has one) as a message
  * after $CALW: "# alignment R: r00,r01,...,r22" (row-major, 6 decimals). A message, not a
- * $CAL line, so that every host of protocol 2 shows it and none counts it as garbage;
- * the calibrated output is R W (m - b). */
+ * $CAL line, so that every host of protocol 2 or later shows it and none counts it as
+ * garbage; the calibrated output is R W (m - b). */
 static void emit_alignment(const FirmwareCalibration* calibration, CalrunSink* sink) {
   if (!calibration->aligned) return;
   int identity = 1;

@@ -127,15 +127,8 @@ struct Calibration {
   // present) is a rotation and the dip (when present) is within -90 to 90 degrees.
   // Otherwise false, with the reason, naming the field, in *error.
   bool Validate(std::string* error) const {
-    auto fail = [error](const std::string& why) {
-      if (error != nullptr) *error = why;
-      return false;
-    };
-    auto bound = [](double value) {
-      char text[16];
-      std::snprintf(text, sizeof(text), "%g", value);
-      return std::string(text);
-    };
+    auto fail = [error](const std::string& why) { return Refuse(error, why); };
+    auto bound = [](double value) { return Number(value, 6); };
     if (!offset.allFinite()) return fail("offset has a non-finite value");
     if (!soft_iron.allFinite()) return fail("soft_iron has a non-finite value");
     if (!std::isfinite(field_strength) || field_strength <= 0.0) {
@@ -169,15 +162,8 @@ struct Calibration {
 
   // The part of Validate() for alignment and dip.
   bool ValidateAlignmentAndDip(std::string* error) const {
-    auto fail = [error](const std::string& why) {
-      if (error != nullptr) *error = why;
-      return false;
-    };
-    auto number = [](double value) {
-      char text[24];
-      std::snprintf(text, sizeof(text), "%.3g", value);
-      return std::string(text);
-    };
+    auto fail = [error](const std::string& why) { return Refuse(error, why); };
+    auto number = [](double value) { return Number(value, 3); };
     if (alignment) {
       const Eigen::Matrix3d& r = *alignment;
       if (!r.allFinite()) return fail("alignment has a non-finite value");
@@ -203,6 +189,19 @@ struct Calibration {
       }
     }
     return true;
+  }
+
+ private:
+  // Validate()'s refusal: the reason into *error (when given), false.
+  static bool Refuse(std::string* error, const std::string& why) {
+    if (error != nullptr) *error = why;
+    return false;
+  }
+  // `value` printed with %g to `digits` significant digits.
+  static std::string Number(double value, int digits) {
+    char text[32];
+    std::snprintf(text, sizeof(text), "%.*g", digits, value);
+    return std::string(text);
   }
 };
 

@@ -26,6 +26,8 @@ add_library(magcal
   algebraic_fit.cc
   ellipsoid.cc
   fit.cc
+  fit_options.cc
+  fit_summary.cc
   model_selection.cc
   acceptance.cc
   saturation.cc
@@ -52,6 +54,10 @@ add_library(magcal
   coverage.cc
   uncertainty.cc
   solver_logging.cc
+  direction_balance.cc
+  residual_structure.cc
+  heading_error.cc
+  heading_setup.cc
   version.cc
 )
 add_library(magcal::magcal ALIAS magcal)

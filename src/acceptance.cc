@@ -16,6 +16,22 @@ FitSummary refused(FitSummary summary, FitStatus status, std::string message) {
   return summary;
 }
 
+// What to do about a poor fit: the coverage's hint (an axis to turn about), else, when
+// the residual's structure rather than white noise makes most of the predicted error, the
+// field's fault, else more orientations.
+std::string refusal_hint(const FitSummary& summary) {
+  if (!summary.coverage.hints.empty()) return summary.coverage.hints.front();
+  const double total = summary.predicted_heading_error_deg;
+  const double noise = summary.predicted_heading_error_noise_deg;
+  if (std::isfinite(total) && total > 0.0 && noise < 0.5 * total &&
+      (summary.time_correlated_structure || summary.repeatable_structure)) {
+    return "the residual holds structure beyond the sensor's noise (the field changed "
+           "during the log or over the volume it moved in): log again away from iron, "
+           "magnets and moving machines, or accept more with --max-heading-error";
+  }
+  return "turn the sensor through more orientations";
+}
+
 }  // namespace
 
 bool check_calibration(FitSummary* summary) {
@@ -36,9 +52,7 @@ bool check_calibration(FitSummary* summary) {
 FitSummary accept(FitSummary summary, const ModelFit& chosen, bool has_reference,
                   const FitOptions& options) {
   const double coverage_percent = 100.0 * summary.coverage.fraction;
-  const std::string hint = !summary.coverage.hints.empty()
-                               ? summary.coverage.hints.front()
-                               : "turn the sensor through more orientations";
+  const std::string hint = refusal_hint(summary);
   if (!chosen.conditioned) {
     return refused(
         std::move(summary), FitStatus::kIllConditioned,
@@ -74,9 +88,10 @@ FitSummary accept(FitSummary summary, const ModelFit& chosen, bool has_reference
             coverage_percent, 100.0 * options.min_coverage,
             summary.predicted_heading_error_deg, hint.c_str()));
   }
+  const char* envelope = to_string(summary.heading_envelope);
   if (summary.predicted_heading_error_deg > options.max_heading_error_deg) {
     const bool model_error_dominates =
-        summary.model_error_deg > chosen.predicted_heading_error_deg;
+        summary.model_error_deg > chosen.predicted_direction_error_deg;
     poor.emplace_back(
         FitStatus::kHeadingErrorTooLarge,
         model_error_dominates
@@ -87,24 +102,35 @@ FitSummary accept(FitSummary summary, const ModelFit& chosen, bool has_reference
                   summary.predicted_heading_error_deg, options.max_heading_error_deg,
                   to_string(summary.model), summary.model_error_deg)
             : printf_string(
-                  "predicted heading error %.2g deg RMS exceeds the %.2g deg limit "
-                  "(coverage %.0f %%): %s",
-                  summary.predicted_heading_error_deg, options.max_heading_error_deg,
-                  coverage_percent, hint.c_str()));
+                  "predicted heading error %.2g deg RMS over %s exceeds the %.2g deg "
+                  "limit (coverage %.0f %%): %s",
+                  summary.predicted_heading_error_deg, envelope,
+                  options.max_heading_error_deg, coverage_percent, hint.c_str()));
   }
+  // Beyond the attitudes of use the calibration is extrapolated: a warning, never a
+  // refusal, with the rotation hint.
+  std::vector<std::string> warnings = std::move(summary.warnings);
+  if (summary.heading_envelope != FitSummary::HeadingEnvelope::kSphere &&
+      summary.predicted_heading_error_sphere_deg > options.max_heading_error_deg) {
+    warnings.push_back(printf_string(
+        "over the whole sphere the predicted heading error is %.2g deg RMS (the "
+        "calibration is extrapolated beyond %s): %s",
+        summary.predicted_heading_error_sphere_deg, envelope, hint.c_str()));
+  }
+  summary.warnings = std::move(warnings);
   if (!poor.empty() && options.on_poor_quality == OnPoorQuality::kRefuse) {
     return refused(std::move(summary), poor.front().first,
                    std::move(poor.front().second));
   }
   summary.status = FitStatus::kOk;
   summary.message = printf_string(
-      "fitted %s model to %lld samples: predicted heading error %.2g deg RMS, coverage "
-      "%.0f %%",
+      "fitted %s model to %lld samples: predicted heading error %.2g deg RMS over %s, "
+      "coverage %.0f %%",
       to_string(summary.model), static_cast<long long>(summary.samples_used),
-      summary.predicted_heading_error_deg, coverage_percent);
-  for (auto& verdict : poor) {
-    summary.message += "; warning: " + verdict.second;
-    summary.warnings.push_back(std::move(verdict.second));
+      summary.predicted_heading_error_deg, envelope, coverage_percent);
+  for (auto& verdict : poor) summary.warnings.push_back(std::move(verdict.second));
+  for (const std::string& warning : summary.warnings) {
+    summary.message += "; warning: " + warning;
   }
   return summary;
 }

@@ -93,32 +93,6 @@ bool solve_linear(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   return solution->allFinite();
 }
 
-// Median of |(|M^-1 (m - b)| - 1)|, a scale-free measure of how far samples are from
-// the ellipsoid (in units of its semi-axes).
-double median_relative_residual(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
-                                const Ellipsoid& ellipsoid) {
-  const Eigen::Matrix3d shape_inverse = ellipsoid.shape.inverse();
-  std::vector<double> residuals(static_cast<std::size_t>(raw.cols()));
-  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
-    residuals[static_cast<std::size_t>(i)] =
-        std::abs((shape_inverse * (raw.col(i) - ellipsoid.centre)).norm() - 1.0);
-  }
-  return median_in_place(&residuals);
-}
-
-// The samples within `ratio` median distances of the robust centre.
-Eigen::Matrix3Xd without_gross_samples(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
-                                       double ratio) {
-  const std::vector<std::uint8_t> far = far_samples(raw, robust_centre(raw), ratio);
-  Eigen::Matrix3Xd trimmed(
-      3, static_cast<Eigen::Index>(std::count(far.begin(), far.end(), 0)));
-  Eigen::Index kept = 0;
-  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
-    if (far[static_cast<std::size_t>(i)] == 0) trimmed.col(kept++) = raw.col(i);
-  }
-  return trimmed;
-}
-
 }  // namespace
 
 FitStatus check_degenerate(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
@@ -328,37 +302,112 @@ AlgebraicFit algebraic_fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model 
   return result;
 }
 
+// Relative residuals |M^-1 (m - c)| - 1 of every sample.
+Eigen::VectorXd relative_residuals(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                                   const Ellipsoid& ellipsoid) {
+  const Eigen::Matrix3d inverse = ellipsoid.shape.inverse();
+  Eigen::VectorXd residuals(raw.cols());
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    residuals(i) = (inverse * (raw.col(i) - ellipsoid.centre)).norm() - 1.0;
+  }
+  return residuals;
+}
+
+// A sphere about the samples' robust centre with their median distance as radius: the
+// seed of the trimming when no algebraic fit of all samples is an ellipsoid.
+AlgebraicFit robust_sphere(const Eigen::Ref<const Eigen::Matrix3Xd>& raw) {
+  AlgebraicFit seed;
+  seed.centre = robust_centre(raw);
+  std::vector<double> distances(static_cast<std::size_t>(raw.cols()));
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    distances[static_cast<std::size_t>(i)] = (raw.col(i) - seed.centre).norm();
+  }
+  const double radius = median_in_place(&distances);
+  if (!(radius > 0.0) || !std::isfinite(radius)) return seed;  // kDegenerate
+  seed.shape = radius * Eigen::Matrix3d::Identity();
+  seed.status = FitStatus::kOk;
+  return seed;
+}
+
+// Iteratively trimmed algebraic fit: refit without the samples farther than
+// robust.start_trim_sigmas robust sigmas of the relative residual from `fit`, until a
+// round trims no new sample (at most robust.start_trim_rounds rounds). Outliers inside
+// the sample cloud, which the gross-reading test cannot see, pull the quartic algebraic
+// residual as hard as far ones; the trimmed fits converge on the ellipsoid of the rest.
+AlgebraicFit trimmed_fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
+                         AlgebraicFit fit, const FitOptions& options) {
+  Eigen::Index trimmed = -1;
+  for (int round = 0; round < options.robust.start_trim_rounds; ++round) {
+    const Eigen::VectorXd residuals = relative_residuals(raw, fit);
+    const double limit = options.robust.start_trim_sigmas * robust_sigma(residuals);
+    std::vector<Eigen::Index> kept;
+    kept.reserve(static_cast<std::size_t>(raw.cols()));
+    for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+      if (std::abs(residuals(i)) <= limit) kept.push_back(i);
+    }
+    const Eigen::Index now = raw.cols() - static_cast<Eigen::Index>(kept.size());
+    if (now == trimmed || static_cast<std::int64_t>(kept.size()) < options.min_samples) {
+      break;
+    }
+    trimmed = now;
+    Eigen::Matrix3Xd subset(3, static_cast<Eigen::Index>(kept.size()));
+    for (std::size_t k = 0; k < kept.size(); ++k) {
+      subset.col(static_cast<Eigen::Index>(k)) = raw.col(kept[k]);
+    }
+    const AlgebraicFit next = algebraic_fit(subset, model);
+    if (next.status != FitStatus::kOk) break;
+    fit = next;
+  }
+  return fit;
+}
+
+// The median |relative residual| of the samples about a fit.
+double median_residual(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                       const AlgebraicFit& fit) {
+  Eigen::VectorXd residuals = relative_residuals(raw, fit).cwiseAbs();
+  std::vector<double> values(residuals.data(), residuals.data() + residuals.size());
+  return median_in_place(&values);
+}
+
 AlgebraicFit algebraic_start(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
                              const FitOptions& options) {
   const double max_residual = options.robust.max_median_relative_residual;
   AlgebraicFit algebraic = algebraic_fit(raw, model);
-  double median_residual = algebraic.status == FitStatus::kOk
-                               ? median_relative_residual(raw, algebraic)
-                               : std::numeric_limits<double>::infinity();
-  if (!(median_residual <= max_residual)) {
-    // The algebraic fit is least squares on a quartic residual, so a few percent of
-    // gross readings can pull it off the ellipsoid: retry without them. The retry runs
-    // only after the plain fit failed, so clean data with uneven dwell never reach it;
-    // the refinement still sees every sample.
-    const Eigen::Matrix3Xd trimmed =
-        without_gross_samples(raw, options.robust.gross_distance_ratio);
-    if (trimmed.cols() < raw.cols() && trimmed.cols() >= options.min_samples) {
-      const AlgebraicFit retry = algebraic_fit(trimmed, model);
-      if (retry.status == FitStatus::kOk) {
-        const double residual = median_relative_residual(raw, retry);
-        if (residual <= max_residual) {
-          algebraic = retry;
-          median_residual = residual;
-        }
+  // A failure of the data itself (too few, collinear, coplanar) stays a failure.
+  if (algebraic.status != FitStatus::kOk &&
+      algebraic.status != FitStatus::kNotEllipsoid) {
+    return algebraic;
+  }
+  double residual = std::numeric_limits<double>::infinity();
+  if (algebraic.status == FitStatus::kOk) {
+    algebraic = trimmed_fit(raw, model, algebraic, options);
+    residual = median_residual(raw, algebraic);
+  }
+  if (!(residual <= max_residual)) {
+    // Gross readings can make the quadric of all samples no ellipsoid at all, or pull it
+    // onto them (200 overflow markers at one point 21 radii away hold the quadric
+    // there): seed the trimming from a robust sphere instead, which they do not move.
+    const AlgebraicFit seed = robust_sphere(raw);
+    if (seed.status == FitStatus::kOk) {
+      const AlgebraicFit rescued = trimmed_fit(raw, model, seed, options);
+      const double rescued_residual =
+          rescued.status == FitStatus::kOk &&
+                  !(rescued.centre == seed.centre && rescued.shape == seed.shape)
+              ? median_residual(raw, rescued)
+              : std::numeric_limits<double>::infinity();
+      if (rescued_residual < residual) {
+        algebraic = rescued;
+        residual = rescued_residual;
       }
     }
+    if (algebraic.status != FitStatus::kOk) return algebraic;
   }
-  if (algebraic.status == FitStatus::kOk && median_residual > max_residual) {
+  if (!(residual <= max_residual)) {
     algebraic.status = FitStatus::kDegenerate;
     algebraic.message = printf_string(
         "the samples do not lie on an ellipsoid (median distance %.0f %% of its "
         "radius): static noise or a disturbed field; log again away from iron",
-        100.0 * median_residual);
+        100.0 * residual);
   }
   return algebraic;
 }

@@ -24,12 +24,15 @@ struct AlgebraicFit : Ellipsoid {
 // Fits `model` (kSphere, kDiagonal or kSymmetric) to raw samples (3 x N).
 AlgebraicFit algebraic_fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model);
 
-// The start of fit(): algebraic_fit() of `model`, retried without the gross readings
-// (farther than options.robust.gross_distance_ratio median distances from the robust
-// centre, robust_statistics.h) when it fails or misses the samples, as a few percent of
-// gross readings (an HMC5883L's -4096 overflow marker, a burst next to a magnet) make
-// it do; the retry needs options.min_samples left. kDegenerate when the samples still do
-// not lie on the ellipsoid (median relative distance above
+// The start of fit(), robust to outliers: algebraic_fit() of `model`, then refitted
+// without the samples beyond options.robust.start_trim_sigmas robust sigmas of its
+// relative residual until a round trims no new sample. A few percent of outliers (an
+// HMC5883L's -4096 overflow marker, a burst next to a magnet, readings inside the cloud
+// of a disturbed moment) pull the quartic algebraic residual off the ellipsoid; the
+// trimmed fits converge on the ellipsoid of the rest. When the quadric of all samples
+// is no ellipsoid at all, the trimming starts from a sphere about the robust centre
+// (robust_statistics.h). Each refit needs options.min_samples. kDegenerate when the
+// samples still do not lie on the ellipsoid (median relative distance above
 // options.robust.max_median_relative_residual), else algebraic_fit()'s status.
 AlgebraicFit algebraic_start(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
                              const FitOptions& options);

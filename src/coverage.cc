@@ -225,6 +225,8 @@ void find_weak_axes(const Eigen::Ref<const Eigen::Matrix3Xd>& calibrated,
   assert(coverage != nullptr);
   coverage->weak_axes.clear();
   coverage->hints.clear();
+  coverage->single_axis = false;
+  coverage->rotation_axis.setZero();
   // Mean and covariance of the unit directions. 3 x covariance is the sphere-model offset
   // information per sample with the radius eliminated (docs/coverage.md).
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -274,6 +276,8 @@ void find_weak_axes(const Eigen::Ref<const Eigen::Matrix3Xd>& calibrated,
     const double side = mean.dot(normal);
     if (spread(0) < options.single_axis_ratio * spread(1)) {
       // The directions lie on one circle: the device turned about `normal` only.
+      coverage->single_axis = true;
+      coverage->rotation_axis = normal;
       coverage->hints.push_back("rotate about " + axis_name(a) + " and " + axis_name(b) +
                                 " too: the data turns the sensor only about " +
                                 axis_name(normal));

@@ -13,7 +13,10 @@
 
 #include "acceptance.h"
 #include "algebraic_fit.h"
+#include "direction_balance.h"
 #include "ellipsoid.h"
+#include "heading_error.h"
+#include "heading_setup.h"
 #include "model_selection.h"
 #include "printf_string.h"
 #include "saturation.h"
@@ -82,222 +85,119 @@ void build_calibration(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   summary->rms_after_percent = 100.0 * summary->rms_after / field;
 }
 
-// Covariance of the calibration, the predicted heading error and, for the sphere and
-// diagonal models, the model error against the largest larger model the data pin down.
-// Returns whether a restricted model found that reference (true for symmetric).
+// The heading figures that white noise alone predicts for a fit.
+internal::HeadingErrorPrediction noise_heading(const internal::ModelFit& fit,
+                                               const internal::HeadingSetup& setup) {
+  internal::HeadingErrorInputs noise;
+  noise.ellipsoid = fit.ellipsoid;
+  noise.covariance = fit.structure.white_covariance;
+  noise.directions = &fit.directions;
+  noise.context = setup.context();
+  return internal::predict_heading_error(noise);
+}
+
+// sqrt(max(0, a^2 - b^2)): what a figure adds to its white-noise part.
+double beyond(double a, double b) { return std::sqrt(std::max(0.0, a * a - b * b)); }
+
+// The covariance of the calibration and the predicted heading figures of the chosen
+// model. For the sphere and diagonal models the figures are rebuilt against the largest
+// larger model the data pin down (the reference): the restricted model's own noise, the
+// residual structure beyond the reference (the reference's figures less its noise part:
+// the restricted model's residual also holds the distortion it cannot represent, which
+// is counted once, as the model error), and the model error (converted to heading at the
+// inclination used, since it is a field-direction bias), in quadrature. Returns whether
+// a restricted model found that reference (true for symmetric).
 bool assess_uncertainty(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                         const internal::ModelFit& chosen,
-                        const internal::Candidates& candidates, const FitOptions& options,
+                        const internal::Candidates& candidates,
+                        const internal::HeadingSetup& setup, const FitOptions& options,
                         FitSummary* summary) {
   summary->covariance = internal::calibration_covariance(
       chosen.ellipsoid.shape, chosen.theta_covariance, options.field_strength.has_value(),
       summary->calibration.field_strength);
-  summary->predicted_heading_error_deg = chosen.predicted_heading_error_deg;
+  summary->predicted_heading_error_deg = chosen.heading.use_deg;
+  summary->predicted_heading_error_visited_deg = chosen.heading.visited_deg;
+  summary->predicted_heading_error_sphere_deg = chosen.heading.sphere_deg;
+  summary->predicted_direction_error_deg = chosen.predicted_direction_error_deg;
+  const internal::HeadingErrorPrediction chosen_noise = noise_heading(chosen, setup);
+  summary->predicted_heading_error_noise_deg = chosen_noise.use_deg;
+  const internal::ResidualStructure& structure = chosen.structure;
+  summary->white_noise_sigma = structure.white_sigma;
+  summary->structured_residual = beyond(structure.residual_sigma, structure.white_sigma);
+  summary->residual_correlation_samples = structure.correlation_samples;
+  summary->time_correlated_structure = structure.time_correlated;
+  summary->repeatable_structure = structure.repeatable;
   if (chosen.model == Model::kSymmetric) return true;
   std::vector<internal::ModelFit> references;
-  const internal::ModelFit* reference =
-      internal::model_error_reference(raw, chosen, candidates, options, &references);
+  const internal::ModelFit* reference = internal::model_error_reference(
+      raw, chosen, candidates, options, setup.context(), &references);
   if (reference == nullptr) return false;
   summary->model_error_deg = internal::model_error_deg(chosen, *reference);
+  constexpr double kRadiansPerDegree = 3.14159265358979323846 / 180.0;
+  const double to_heading =
+      1.0 / (std::sqrt(2.0) *
+             std::max(0.05, std::cos(setup.inclination_deg() * kRadiansPerDegree)));
+  const double model_heading = to_heading * summary->model_error_deg;
+  const internal::HeadingErrorPrediction reference_noise =
+      noise_heading(*reference, setup);
+  const auto rebuilt = [&](double own_noise, double reference_figure,
+                           double reference_noise_figure, double model) {
+    const double structured = beyond(reference_figure, reference_noise_figure);
+    return std::sqrt(own_noise * own_noise + structured * structured + model * model);
+  };
   summary->predicted_heading_error_deg =
-      std::hypot(chosen.predicted_heading_error_deg, summary->model_error_deg);
+      rebuilt(chosen_noise.use_deg, reference->heading.use_deg, reference_noise.use_deg,
+              model_heading);
+  summary->predicted_heading_error_visited_deg =
+      rebuilt(chosen_noise.visited_deg, reference->heading.visited_deg,
+              reference_noise.visited_deg, model_heading);
+  summary->predicted_heading_error_sphere_deg =
+      rebuilt(chosen_noise.sphere_deg, reference->heading.sphere_deg,
+              reference_noise.sphere_deg, model_heading);
+  summary->predicted_direction_error_deg = rebuilt(
+      chosen.predicted_noise_direction_deg, reference->predicted_direction_error_deg,
+      reference->predicted_noise_direction_deg, summary->model_error_deg);
   return true;
 }
 
-}  // namespace
-
-const char* to_string(Model model) {
-  switch (model) {
-    case Model::kSphere:
-      return "sphere";
-    case Model::kDiagonal:
-      return "diagonal";
-    case Model::kSymmetric:
-      return "symmetric";
-    case Model::kAuto:
-      return "auto";
+// A failure of a stage before the verdict, led by what the raw coverage says when it
+// finds a weak rotation axis: a log turned about one axis only fails for that reason,
+// whatever stage notices it first.
+FitSummary diagnosed_failure(FitSummary summary, FitStatus status,
+                             const std::string& message, const Coverage& raw_coverage) {
+  if (raw_coverage.hints.empty() || raw_coverage.weak_axes.empty()) {
+    return failure(std::move(summary), status, message);
   }
-  return "unknown";
+  return failure(
+      std::move(summary), status,
+      internal::printf_string("coverage %.0f %%: %s; %s", 100.0 * raw_coverage.fraction,
+                              raw_coverage.hints.front().c_str(), message.c_str()));
 }
 
-const char* to_string(Loss loss) {
-  switch (loss) {
-    case Loss::kNone:
-      return "none";
-    case Loss::kHuber:
-      return "huber";
-    case Loss::kCauchy:
-      return "cauchy";
-  }
-  return "unknown";
+// The weight of each sample (direction balance, or 1) from the directions of the start,
+// and their coverage (for the heading setup's sweep axis).
+Eigen::VectorXd sample_weights(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                               const internal::Ellipsoid& start,
+                               const FitOptions& options, Coverage* start_coverage) {
+  Eigen::Matrix3Xd directions;
+  internal::project_all(raw, start, nullptr, &directions);
+  *start_coverage = compute_coverage(directions, options.coverage);
+  if (options.weighting == Weighting::kTime) return Eigen::VectorXd::Ones(raw.cols());
+  return internal::direction_balance_weights(directions, options.balance);
 }
 
-const char* to_string(FitStatus status) {
-  switch (status) {
-    case FitStatus::kOk:
-      return "ok";
-    case FitStatus::kInvalidOptions:
-      return "invalid options";
-    case FitStatus::kTooFewSamples:
-      return "too few samples";
-    case FitStatus::kDegenerate:
-      return "degenerate data";
-    case FitStatus::kNotEllipsoid:
-      return "not an ellipsoid";
-    case FitStatus::kNoConvergence:
-      return "no convergence";
-    case FitStatus::kIllConditioned:
-      return "ill-conditioned";
-    case FitStatus::kHeadingErrorTooLarge:
-      return "heading error too large";
-  }
-  return "unknown";
+// (sum w)^2 / sum w^2: how many equally weighted samples the weights are worth.
+double effective_samples(const Eigen::VectorXd& weights) {
+  const double squares = weights.squaredNorm();
+  return squares > 0.0 ? weights.sum() * weights.sum() / squares : 0.0;
 }
-
-bool parse_model(const std::string& text, Model* model) {
-  for (Model candidate :
-       {Model::kSphere, Model::kDiagonal, Model::kSymmetric, Model::kAuto}) {
-    if (text == to_string(candidate)) {
-      *model = candidate;
-      return true;
-    }
-  }
-  return false;
-}
-
-bool parse_loss(const std::string& text, Loss* loss) {
-  for (Loss candidate : {Loss::kNone, Loss::kHuber, Loss::kCauchy}) {
-    if (text == to_string(candidate)) {
-      *loss = candidate;
-      return true;
-    }
-  }
-  return false;
-}
-
-bool RobustOptions::Validate(std::string* error) const {
-  auto fail = [error](std::string why) {
-    if (error != nullptr) *error = std::move(why);
-    return false;
-  };
-  const std::pair<const char*, double> positive[] = {
-      {"outlier_sigmas", outlier_sigmas},
-      {"outlier_excess", outlier_excess},
-      {"loss_scale_sigmas", loss_scale_sigmas},
-      {"rescale_tolerance", rescale_tolerance},
-      {"gross_distance_ratio", gross_distance_ratio},
-      {"clip_sigmas", clip_sigmas}};
-  for (const auto& [name, value] : positive) {
-    if (!(value > 0.0) || !std::isfinite(value)) {
-      return fail(std::string(name) + " must be a positive finite number");
-    }
-  }
-  if (!(outlier_tail_probability > 0.0 && outlier_tail_probability < 1.0)) {
-    return fail("outlier_tail_probability must be a probability in (0, 1)");
-  }
-  if (!(max_median_relative_residual > 0.0 && max_median_relative_residual < 1.0)) {
-    return fail("max_median_relative_residual must be a fraction in (0, 1)");
-  }
-  if (min_clipped_samples < 1) return fail("min_clipped_samples must be at least 1");
-  return true;
-}
-
-bool FitOptions::Validate(std::string* error) const {
-  auto fail = [error](std::string why) {
-    if (error != nullptr) *error = std::move(why);
-    return false;
-  };
-  switch (model) {
-    case Model::kSphere:
-    case Model::kDiagonal:
-    case Model::kSymmetric:
-    case Model::kAuto:
-      break;
-    default:
-      return fail("model: unknown value");
-  }
-  switch (loss) {
-    case Loss::kNone:
-    case Loss::kHuber:
-    case Loss::kCauchy:
-      break;
-    default:
-      return fail("loss: unknown value");
-  }
-  if (!std::isfinite(loss_scale)) return fail("loss_scale must be finite");
-  if (field_strength.has_value() &&
-      !(*field_strength >= internal::kMinTypicalMagnitude &&
-        *field_strength <= internal::kMaxTypicalMagnitude)) {
-    return fail("field_strength must be a positive number between 1e-20 and 1e20");
-  }
-  if (!(max_heading_error_deg > 0.0) || !std::isfinite(max_heading_error_deg)) {
-    return fail("max_heading_error_deg must be a positive finite number of degrees");
-  }
-  if (min_samples < 10) {
-    return fail("min_samples must be at least 10 (9 parameters + 1)");
-  }
-  if (!(min_coverage >= 0.0 && min_coverage <= 1.0)) {
-    return fail("min_coverage must be a fraction in [0, 1]");
-  }
-  if (max_iterations < 1) return fail("max_iterations must be at least 1");
-  if (num_threads < 1) return fail("num_threads must be at least 1");
-  switch (on_poor_quality) {
-    case OnPoorQuality::kRefuse:
-    case OnPoorQuality::kWarn:
-      break;
-    default:
-      return fail("on_poor_quality: unknown value");
-  }
-  std::string why;
-  if (!coverage.Validate(&why)) return fail("coverage: " + why);
-  if (!robust.Validate(&why)) return fail("robust." + why);
-  if (!(min_reciprocal_condition > 0.0) || !(min_reciprocal_condition < 1.0)) {
-    return fail("min_reciprocal_condition must be in (0, 1)");
-  }
-  return true;
-}
-
-std::string FitSummary::BriefReport() const {
-  std::ostringstream out;
-  out << "status: " << to_string(status);
-  if (!message.empty()) out << " (" << message << ")";
-  out << "\n";
-  out << "model: " << to_string(model);
-  if (!model_reason.empty()) out << " (" << model_reason << ")";
-  out << "\nsamples used: " << samples_used << "\n";
-  out << internal::printf_string("RMS |m| spread before: %.6g (%.3g %%)\n", rms_before,
-                                 rms_before_percent);
-  out << internal::printf_string("RMS |h| - field after:  %.6g (%.3g %%)\n", rms_after,
-                                 rms_after_percent);
-  out << internal::printf_string("noise sigma: %.4g, loss scale: %.4g, outliers: %zu\n",
-                                 noise_sigma, loss_scale, outlier_indices.size());
-  if (!saturated_indices.empty()) {
-    out << "saturated: " << saturated_indices.size() << " left out (" << saturation
-        << ")\n";
-  }
-  out << internal::printf_string("predicted heading error: %.3g deg RMS",
-                                 predicted_heading_error_deg);
-  if (model_error_deg > 0.0) {
-    out << internal::printf_string(" (of which model error %.3g deg)", model_error_deg);
-  }
-  out << "\n";
-  out << internal::printf_string("coverage: %.0f %% of %d cells",
-                                 100.0 * coverage.fraction, coverage.cells);
-  if (!coverage.hints.empty()) out << " (" << coverage.hints.front() << ")";
-  out << "\n";
-  if (!termination.empty()) {
-    out << "solver: " << iterations << " iterations, " << termination << "\n";
-  }
-  for (const std::string& warning : warnings) out << "warning: " << warning << "\n";
-  return out.str();
-}
-
-namespace {
 
 FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                    const internal::InertialSamples& inertial,
                     const FitOptions& options) {
   FitSummary summary;
   summary.model = options.model;
+  summary.weighting = options.weighting;
   std::string message;
   if (!options.Validate(&message)) {
     return failure(std::move(summary), FitStatus::kInvalidOptions,
@@ -310,6 +210,8 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
     return failure(std::move(summary), degenerate, message);
   }
   raw_spread(raw, &summary);
+  // The coverage and rotation-axis diagnosis before any fit, for the failures below.
+  const Coverage raw_coverage = compute_raw_coverage(raw, options.coverage);
 
   // Algebraic start: the symmetric quadric also serves the simpler models (they are
   // projected onto it), unless the user asked for one of them explicitly.
@@ -318,11 +220,17 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   const internal::AlgebraicFit start =
       internal::algebraic_start(raw, start_model, options);
   if (start.status != FitStatus::kOk) {
-    return failure(std::move(summary), start.status, start.message);
+    return diagnosed_failure(std::move(summary), start.status, start.message,
+                             raw_coverage);
   }
 
-  // Loss scale: given, or estimated from the orthogonal distances to the algebraic fit
-  // (and re-estimated after the robust fit, fit_candidates()).
+  // Weights, the attitudes of use, and the loss scale: given, or estimated from the
+  // orthogonal distances to the algebraic fit (and re-estimated after the robust fit,
+  // fit_candidates()).
+  Coverage start_coverage;
+  const Eigen::VectorXd weights = sample_weights(raw, start, options, &start_coverage);
+  summary.effective_samples = effective_samples(weights);
+  const internal::HeadingSetup setup(raw, start, start_coverage, inertial, options);
   double loss_scale = options.loss_scale;
   const bool estimate_scale = options.loss != Loss::kNone && !(loss_scale > 0.0);
   if (estimate_scale) {
@@ -332,15 +240,22 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   }
 
   internal::Candidates candidates =
-      internal::fit_candidates(raw, start, options, loss_scale, estimate_scale);
+      internal::fit_candidates(raw, start, options, loss_scale, estimate_scale, weights);
   summary.loss_scale = options.loss == Loss::kNone ? 0.0 : candidates.loss_scale;
-  const internal::Choice choice = internal::choose_model(options, &candidates.fits);
+  const internal::Choice choice =
+      internal::choose_model(options, setup.context(), &candidates.fits);
   if (choice.chosen == nullptr) {
     const internal::ModelFit& first = candidates.fits.front();
-    return failure(std::move(summary), first.status, first.message);
+    return diagnosed_failure(std::move(summary), first.status, first.message,
+                             raw_coverage);
   }
   internal::ModelFit& chosen = *choice.chosen;
   describe_choice(choice, options, &summary);
+  summary.heading_envelope = setup.envelope();
+  summary.inclination_deg = setup.inclination_deg();
+  summary.inclination_source = setup.inclination_source();
+  summary.static_samples = setup.static_samples();
+  if (!setup.warning().empty()) summary.warnings.push_back(setup.warning());
 
   build_calibration(raw, chosen.ellipsoid, options, &summary);
   if (!internal::check_calibration(&summary)) return summary;
@@ -352,20 +267,62 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
 
   const bool has_reference =
       chosen.conditioned &&
-      assess_uncertainty(raw, chosen, candidates, options, &summary);
+      assess_uncertainty(raw, chosen, candidates, setup, options, &summary);
   return internal::accept(std::move(summary), chosen, has_reference, options);
+}
+
+// The columns `kept` of a 3 x N matrix, or an empty one when it is empty.
+Eigen::Matrix3Xd columns_of(const Eigen::Matrix3Xd& matrix,
+                            const std::vector<std::int64_t>& kept) {
+  if (matrix.cols() == 0) return matrix;
+  Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t k = 0; k < kept.size(); ++k) {
+    out.col(static_cast<Eigen::Index>(k)) = matrix.col(kept[k]);
+  }
+  return out;
+}
+
+FitSummary fit_with(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                    const internal::InertialSamples& inertial,
+                    const FitOptions& options) {
+  const FitSummary first = fit_once(raw, inertial, options);
+  const internal::Saturation saturation =
+      internal::find_saturation(raw, first, options.robust);
+  if (saturation.clipped.empty()) return first;
+  // The inertial readings of the kept samples, to stay aligned with them.
+  const Eigen::Matrix3Xd accel = inertial.accel != nullptr
+                                     ? columns_of(*inertial.accel, saturation.kept)
+                                     : Eigen::Matrix3Xd();
+  const Eigen::Matrix3Xd gyro = inertial.gyro != nullptr
+                                    ? columns_of(*inertial.gyro, saturation.kept)
+                                    : Eigen::Matrix3Xd();
+  internal::InertialSamples kept = inertial;
+  kept.accel = inertial.accel != nullptr ? &accel : nullptr;
+  kept.gyro = inertial.gyro != nullptr ? &gyro : nullptr;
+  FitSummary refit = fit_once(saturation.unclipped, kept, options);
+  internal::report_saturation(saturation, &refit);
+  return refit;
 }
 
 }  // namespace
 
 FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& options) {
-  const FitSummary first = fit_once(raw, options);
-  const internal::Saturation saturation =
-      internal::find_saturation(raw, first, options.robust);
-  if (saturation.clipped.empty()) return first;
-  FitSummary refit = fit_once(saturation.unclipped, options);
-  internal::report_saturation(saturation, &refit);
-  return refit;
+  return fit_with(raw, internal::InertialSamples(), options);
+}
+
+FitSummary fit(const Samples& samples, const FitOptions& options) {
+  FitOptions with_units = options;
+  if (with_units.raw_units.empty()) with_units.raw_units = samples.units;
+  internal::InertialSamples inertial;
+  if (options.accelerometer.use && samples.has_accel() &&
+      samples.accel.cols() == samples.raw.cols()) {
+    inertial.accel = &samples.accel;
+    if (samples.has_gyro() && samples.gyro.cols() == samples.raw.cols()) {
+      inertial.gyro = &samples.gyro;
+      inertial.gyro_to_radps = internal::gyro_to_radps(samples.gyro_units);
+    }
+  }
+  return fit_with(samples.raw, inertial, with_units);
 }
 
 }  // namespace magcal

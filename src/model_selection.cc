@@ -47,13 +47,15 @@ double loss_scale_from(const Eigen::VectorXd& distances, const Ellipsoid& ellips
 }
 
 ModelFit fit_model(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
-                   const Ellipsoid& start, const FitOptions& options, double loss_scale) {
+                   const Ellipsoid& start, const FitOptions& options, double loss_scale,
+                   const Eigen::VectorXd& weights) {
   const Loss loss = options.loss;
   ModelFit result;
   result.model = model;
   result.ellipsoid = start;
+  result.weights = weights;
   const double n = static_cast<double>(raw.cols());
-  std::vector<std::uint8_t> excluded;
+  double refined_weight = weights.sum();  // the total weight of the last refinement
   // Pass 0 uses every sample. Huber's influence is bounded but does not vanish: each
   // far outlier still pulls with the loss scale, and bursts pull coherently. So when
   // there are more samples beyond outlier_sigmas than Gaussian noise explains, pass 1
@@ -67,7 +69,8 @@ ModelFit fit_model(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
       refine_options.max_iterations = options.max_iterations;
       refine_options.num_threads = options.num_threads;
       refine_options.verbose = options.verbose;
-      refine_options.excluded = pass == 0 ? nullptr : &excluded;
+      refine_options.weights = &result.weights;
+      refined_weight = result.weights.sum();
       result.refined = refine(raw, result.ellipsoid, refine_options);
       if (!result.refined.success) {
         result.status = FitStatus::kNoConvergence;
@@ -87,21 +90,23 @@ ModelFit fit_model(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
     const bool excess = static_cast<double>(result.outliers.size()) >
                         robust.outlier_excess * expected_by_noise + robust.outlier_excess;
     if (pass == 1 || !options.refine || loss == Loss::kNone || !excess) break;
-    excluded.assign(static_cast<std::size_t>(raw.cols()), 0);
-    for (std::int64_t index : result.outliers) {
-      excluded[static_cast<std::size_t>(index)] = 1;
-    }
+    for (std::int64_t index : result.outliers) result.weights(index) = 0.0;
   }
-  // BIC of the robust objective: N ln(2 cost / N) + k ln N. Without refinement the
-  // objective is the plain sum of squares.
+  // The outliers carry no weight in the uncertainty either (assess()).
+  for (std::int64_t index : result.outliers) result.weights(index) = 0.0;
+  // BIC of the weighted robust objective: W ln(2 cost / W) + k ln W with W the total
+  // weight (N for time weighting). Without refinement the objective is the plain
+  // weighted sum of squares.
   double cost = 0.0;
   if (options.refine) {
     cost = result.refined.final_cost;
   } else {
-    cost = 0.5 * result.distances.squaredNorm();
+    cost = 0.5 * result.distances.cwiseAbs2().dot(result.weights);
   }
+  const double total = std::max(1.0, options.refine ? refined_weight : result.weights.sum());
   const int parameters = parameter_count(model);
-  result.bic = n * std::log(std::max(2.0 * cost / n, 1e-300)) + parameters * std::log(n);
+  result.bic = total * std::log(std::max(2.0 * cost / total, 1e-300)) +
+               parameters * std::log(total);
   if (!std::isfinite(result.noise_sigma) || !std::isfinite(result.bic)) {
     result.status = FitStatus::kNoConvergence;
     result.message = "the fit produced non-finite residuals";
@@ -112,43 +117,59 @@ ModelFit fit_model(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
   return result;
 }
 
-// Covariance of theta from the Schur-eliminated information at the closest-point
-// directions, outliers left out (weight 0), times the inlier noise variance; and the
-// heading error it predicts.
-void assess(const FitOptions& options, ModelFit* fit) {
-  Eigen::VectorXd weights = Eigen::VectorXd::Ones(fit->directions.cols());
-  for (std::int64_t index : fit->outliers) weights(index) = 0.0;
-  const Matrix9d information = information_matrix(
-      fit->ellipsoid.centre, fit->ellipsoid.shape, fit->directions, weights);
-  const Eigen::MatrixXd basis = model_basis(fit->model, fit->ellipsoid.shape);
-  fit->conditioned = theta_covariance(information, basis, fit->noise_sigma,
-                                      options.min_reciprocal_condition,
-                                      &fit->theta_covariance, &fit->reciprocal_condition);
+// Covariance of theta from white noise and the residual's structure, and the heading
+// error it predicts over the attitudes of use.
+void assess(const FitOptions& options, const HeadingContext& context, ModelFit* fit) {
+  FittedSamples fitted;
+  fitted.model = fit->model;
+  fitted.ellipsoid = fit->ellipsoid;
+  fitted.distances = &fit->distances;
+  fitted.directions = &fit->directions;
+  fitted.weights = &fit->weights;
+  fit->structure =
+      analyse_residuals(fitted, options.uncertainty, options.min_reciprocal_condition);
+  fit->conditioned = fit->structure.conditioned;
+  fit->reciprocal_condition = fit->structure.reciprocal_condition;
   if (fit->conditioned) {
-    fit->predicted_heading_error_deg = predicted_direction_error_deg(
+    fit->theta_covariance =
+        fit->structure.time_covariance + fit->structure.absorbed_covariance;
+    HeadingErrorInputs inputs;
+    inputs.ellipsoid = fit->ellipsoid;
+    inputs.covariance = fit->theta_covariance;
+    inputs.directions = &fit->directions;
+    inputs.context = context;
+    fit->heading = predict_heading_error(inputs);
+    fit->predicted_heading_error_deg = fit->heading.use_deg;
+    fit->predicted_direction_error_deg = predicted_direction_error_deg(
         fit->ellipsoid.centre, fit->ellipsoid.shape, fit->theta_covariance);
+    fit->predicted_noise_direction_deg = predicted_direction_error_deg(
+        fit->ellipsoid.centre, fit->ellipsoid.shape, fit->structure.white_covariance);
   }
   if (!std::isfinite(fit->predicted_heading_error_deg) ||
+      !std::isfinite(fit->predicted_direction_error_deg) ||
       !fit->theta_covariance.allFinite()) {
     fit->conditioned = false;
     fit->predicted_heading_error_deg = std::numeric_limits<double>::infinity();
+    fit->predicted_direction_error_deg = std::numeric_limits<double>::infinity();
   }
 }
 
 Candidates fit_candidates(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                           const Ellipsoid& start, const FitOptions& options,
-                          double loss_scale, bool estimate_scale) {
+                          double loss_scale, bool estimate_scale,
+                          const Eigen::VectorXd& weights) {
   const Model start_model =
       options.model == Model::kAuto ? Model::kSymmetric : options.model;
   Candidates candidates;
+  candidates.weights = weights;
   std::vector<ModelFit>& fits = candidates.fits;
-  fits.push_back(fit_model(raw, start_model, start, options, loss_scale));
+  fits.push_back(fit_model(raw, start_model, start, options, loss_scale, weights));
   if (estimate_scale && fits.back().ok) {
     const double rescaled = loss_scale_from(fits.back().distances, start, options.robust);
     if (std::abs(rescaled / loss_scale - 1.0) > options.robust.rescale_tolerance) {
       loss_scale = rescaled;
       const Ellipsoid restart = fits.back().ellipsoid;
-      fits.back() = fit_model(raw, start_model, restart, options, loss_scale);
+      fits.back() = fit_model(raw, start_model, restart, options, loss_scale, weights);
     }
   }
   candidates.loss_scale = loss_scale;
@@ -157,17 +178,18 @@ Candidates fit_candidates(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
     // same loss scale so that their objectives (and BICs) compare.
     const Ellipsoid symmetric = fits.back().ellipsoid;
     for (Model model : {Model::kSphere, Model::kDiagonal}) {
-      fits.push_back(fit_model(raw, model, symmetric, options, loss_scale));
+      fits.push_back(fit_model(raw, model, symmetric, options, loss_scale, weights));
     }
   }
   return candidates;
 }
 
-Choice choose_model(const FitOptions& options, std::vector<ModelFit>* fits) {
+Choice choose_model(const FitOptions& options, const HeadingContext& context,
+                    std::vector<ModelFit>* fits) {
   std::vector<ModelFit*> ranked;
   for (ModelFit& candidate : *fits) {
     if (!candidate.ok) continue;
-    assess(options, &candidate);
+    assess(options, context, &candidate);
     ranked.push_back(&candidate);
   }
   Choice choice;
@@ -214,6 +236,7 @@ const ModelFit* model_error_reference(const Eigen::Ref<const Eigen::Matrix3Xd>& 
                                       const ModelFit& chosen,
                                       const Candidates& candidates,
                                       const FitOptions& options,
+                                      const HeadingContext& context,
                                       std::vector<ModelFit>* references) {
   // The covariance sees only the noise in the restricted model's parameters, not that
   // the model may not represent the ellipsoid: compare with the largest larger model
@@ -221,9 +244,9 @@ const ModelFit* model_error_reference(const Eigen::Ref<const Eigen::Matrix3Xd>& 
   if (options.model != Model::kAuto) {
     for (Model model : {Model::kSymmetric, Model::kDiagonal}) {
       if (parameter_count(model) <= parameter_count(chosen.model)) continue;
-      references->push_back(
-          fit_model(raw, model, chosen.ellipsoid, options, candidates.loss_scale));
-      if (references->back().ok) assess(options, &references->back());
+      references->push_back(fit_model(raw, model, chosen.ellipsoid, options,
+                                      candidates.loss_scale, candidates.weights));
+      if (references->back().ok) assess(options, context, &references->back());
       // The largest model pinned down is the reference: no need for a smaller one.
       if (references->back().ok && references->back().conditioned) break;
     }
@@ -255,9 +278,9 @@ double model_error_deg(const ModelFit& restricted, const ModelFit& larger) {
       calibration_from(larger.ellipsoid.centre, larger.ellipsoid.shape, false, 0.0);
   const double difference = direction_error_deg(b, a);
   const double noise_square = std::max(
-      0.0, larger.predicted_heading_error_deg * larger.predicted_heading_error_deg -
-               restricted.predicted_heading_error_deg *
-                   restricted.predicted_heading_error_deg);
+      0.0, larger.predicted_noise_direction_deg * larger.predicted_noise_direction_deg -
+               restricted.predicted_noise_direction_deg *
+                   restricted.predicted_noise_direction_deg);
   return std::sqrt(std::max(0.0, difference * difference - noise_square));
 }
 

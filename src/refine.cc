@@ -58,13 +58,13 @@ class ProjectionCost final : public ceres::CostFunction {
  public:
   ProjectionCost(const Eigen::Ref<const Eigen::Matrix3Xd>* raw, Eigen::Index begin,
                  Eigen::Index end, Model model, const ceres::LossFunction* loss,
-                 const std::vector<std::uint8_t>* excluded)
+                 const Eigen::VectorXd* weights)
       : raw_(raw),
         begin_(begin),
         end_(end),
         model_(model),
         loss_(loss),
-        excluded_(excluded) {
+        weights_(weights) {
     set_num_residuals(parameter_count(model) + 1);
     mutable_parameter_block_sizes()->push_back(parameter_count(model));
   }
@@ -81,11 +81,17 @@ class ProjectionCost final : public ceres::CostFunction {
     Eigen::Matrix<double, 9, 1> row = Eigen::Matrix<double, 9, 1>::Zero();
     double rtr = 0.0;
     for (Eigen::Index i = begin_; i < end_; ++i) {
-      if (excluded_ != nullptr && (*excluded_)[static_cast<std::size_t>(i)] != 0)
-        continue;
+      const double weight = weights_ != nullptr ? (*weights_)(i) : 1.0;
+      if (!(weight > 0.0)) continue;
       const ClosestPoint point = projector.project((*raw_).col(i));
       double r, scale;
       robustify(loss_, point.signed_distance, &r, &scale);
+      if (weight != 1.0) {
+        // sqrt(w) on the residual and its derivative: the block's cost is w rho(d^2).
+        const double root = std::sqrt(weight);
+        r *= root;
+        scale *= root;
+      }
       rtr += r * r;
       if (want_jacobian) {
         distance_jacobian(model_, point, row.data());
@@ -129,7 +135,7 @@ class ProjectionCost final : public ceres::CostFunction {
   Eigen::Index begin_, end_;
   Model model_;
   const ceres::LossFunction* loss_;
-  const std::vector<std::uint8_t>* excluded_;
+  const Eigen::VectorXd* weights_;
 };
 
 // Reference form: residual m - (b + M u) with u on the unit sphere.
@@ -231,9 +237,10 @@ RefineResult refine(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const Ellipso
     result.message = "refine: the starting ellipsoid is not valid";
     return result;
   }
-  if (options.excluded != nullptr &&
-      options.excluded->size() != static_cast<std::size_t>(raw.cols())) {
-    result.message = "refine: the exclusion mask does not match the samples";
+  if (options.weights != nullptr &&
+      (options.weights->size() != raw.cols() || !options.weights->allFinite() ||
+       (options.weights->array() < 0.0).any())) {
+    result.message = "refine: the weights must be N finite numbers >= 0";
     return result;
   }
   const std::unique_ptr<ceres::LossFunction> loss =
@@ -245,7 +252,7 @@ RefineResult refine(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const Ellipso
   for (Eigen::Index begin = 0; begin < raw.cols(); begin += kChunk) {
     const Eigen::Index end = std::min<Eigen::Index>(raw.cols(), begin + kChunk);
     problem.AddResidualBlock(
-        new ProjectionCost(&raw, begin, end, options.model, loss.get(), options.excluded),
+        new ProjectionCost(&raw, begin, end, options.model, loss.get(), options.weights),
         nullptr, parameters.data());
   }
   ceres::Solver::Options solver = solver_options(options);

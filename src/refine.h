@@ -33,13 +33,14 @@ struct RefineOptions {
   Loss loss = Loss::kNone;
   double loss_scale = 1.0;  // raw units; used when loss != kNone, must be > 0
   int max_iterations = 100;
-  int num_threads = 2;   // the machine has 2 cores
+  int num_threads = 1;   // threads evaluating the residuals (FitOptions::num_threads)
   bool verbose = false;  // full Ceres report instead of the brief one
   // Relative cost change at which Ceres stops. 1e-10 leaves the estimate about
   // sqrt(1e-10 N) standard deviations from the optimum (0.01 at N = 10^6; refine.cc).
   double function_tolerance = 1e-10;
-  // Samples to leave out (non-zero entries), or null for none; size N when given.
-  const std::vector<std::uint8_t>* excluded = nullptr;
+  // A weight per sample (size N, each >= 0 and finite; 0 leaves the sample out), or
+  // null for 1 each: the objective is sum_i w_i rho(d_i^2) (FitOptions::weighting).
+  const Eigen::VectorXd* weights = nullptr;
 };
 
 struct RefineResult {

@@ -17,7 +17,7 @@ inline constexpr double kMadToSigma = 1.4826;
 // distance from a rough centre (an HMC5883L's -4096 overflow marker, a burst next to a
 // magnet). 5: well above the spread of distances on any magnetometer's ellipsoid
 // (semi-axes within a factor 2.3, so with even coverage no sample is beyond 2.3 median
-// distances). The fit's retry has its own, RobustOptions::gross_distance_ratio.
+// distances).
 inline constexpr double kGrossDistanceRatio = 5.0;
 
 // The median (upper median for an even count) of *values, which it reorders.

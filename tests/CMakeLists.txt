@@ -52,6 +52,9 @@ magcal_add_test(peer_fits_test SOURCES peer_fits_test.cc
 # Label real_data: the suite reads ../shared/data/real (and skips when it is absent).
 magcal_add_test(real_trial_test SOURCES real_trial_test.cc
                 LIBRARIES magcal_eval_support LABELS real_data)
+magcal_add_test(verdict_stability_test SOURCES verdict_stability_test.cc)
+magcal_add_test(broad_trials_test SOURCES broad_trials_test.cc
+                LIBRARIES magcal_eval_support LABELS real_data)
 
 magcal_add_test(uncertainty_test SOURCES uncertainty_test.cc
                 LIBRARIES magcal_test_support Ceres::ceres)
@@ -238,3 +241,6 @@ if(TARGET magcal_log AND TARGET magcal_sim AND TARGET magcal_fit)
     message(WARNING "no python3: the browser test of magcal_log --web is not run")
   endif()
 endif()
+magcal_add_test(direction_balance_test SOURCES direction_balance_test.cc)
+magcal_add_test(residual_structure_test SOURCES residual_structure_test.cc)
+magcal_add_test(heading_error_test SOURCES heading_error_test.cc)

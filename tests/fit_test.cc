@@ -223,18 +223,57 @@ TEST(Fit, FillsUncertaintyAndCoverage) {
   EXPECT_NE(summary.BriefReport().find("predicted heading error"), std::string::npos);
 }
 
-TEST(Fit, RefusesACapWithAHint) {
+// The 120 degree cap of issue 12's stability suite: 800 samples with 2 % noise. The
+// prediction over every attitude is 3.7-5.4 deg in 20 draws (the whole sphere: no
+// accelerometer or sweep axis says the device is used at the cap's attitudes only), so
+// it is refused, with the hint to rotate.
+Simulation noisy_cap(std::uint64_t seed) {
   SimulationOptions options;
   options.truth = thesis_truth();
   options.trajectory = Trajectory::kCap;
   options.cap_half_angle_deg = 60.0;  // a 120 degree cap
-  options.samples = 3000;
-  const FitSummary summary = fit(simulate(options).raw, FitOptions());
+  options.samples = 800;
+  options.noise_sigma = 0.02 * options.truth.field_strength;
+  options.seed = seed;
+  return simulate(options);
+}
+
+TEST(Fit, RefusesACapWithAHint) {
+  const FitSummary summary = fit(noisy_cap(kSeed).raw, FitOptions());
   EXPECT_FALSE(summary.ok());
   EXPECT_TRUE(summary.status == FitStatus::kHeadingErrorTooLarge ||
               summary.status == FitStatus::kIllConditioned)
       << to_string(summary.status) << ": " << summary.message;
   EXPECT_NE(summary.message.find("rotate"), std::string::npos) << summary.message;
+}
+
+// With 3000 samples and the AK8963's 0.3 uT the same cap pins the calibration down: the
+// fit is stable (20 draws: RMS direction error 0.53 deg against 0.50 predicted), so the
+// verdict follows the predicted heading error (0.67-0.77 deg over every attitude, below
+// the default 1 deg) and no longer the 35 % coverage.
+TEST(Fit, AcceptsALowNoiseCapItPinsDown) {
+  double actual = 0.0, predicted = 0.0;
+  constexpr int kDraws = 10;
+  for (int seed = 1; seed <= kDraws; ++seed) {
+    SimulationOptions options;
+    options.truth = thesis_truth();
+    options.trajectory = Trajectory::kCap;
+    options.cap_half_angle_deg = 60.0;
+    options.samples = 3000;
+    options.seed = static_cast<std::uint64_t>(seed);
+    const Simulation simulation = simulate(options);
+    const FitSummary summary = fit(simulation.raw, FitOptions());
+    ASSERT_TRUE(summary.ok()) << summary.message;
+    EXPECT_LT(summary.coverage.fraction, 0.5);
+    const double error =
+        internal::direction_error_deg(simulation.truth, summary.calibration);
+    actual += error * error;
+    predicted +=
+        summary.predicted_direction_error_deg * summary.predicted_direction_error_deg;
+  }
+  // A 10-draw RMS of a ~9 degree-of-freedom chi error: relative sd ~8 %.
+  EXPECT_GT(std::sqrt(actual / predicted), 0.7);
+  EXPECT_LT(std::sqrt(actual / predicted), 1.4);
 }
 
 TEST(Fit, AutoFallsBackWhenTheFullMatrixIsNotPinnedDown) {
@@ -284,7 +323,8 @@ RestrictedTrials run_restricted(Model model, bool rotated, int trials) {
     if (!s.ok()) continue;
     const double actual = internal::direction_error_deg(simulation.truth, s.calibration);
     out.rms_actual += actual * actual;
-    out.rms_predicted += s.predicted_heading_error_deg * s.predicted_heading_error_deg;
+    out.rms_predicted +=
+        s.predicted_direction_error_deg * s.predicted_direction_error_deg;
     ++out.fitted;
   }
   out.rms_actual = std::sqrt(out.rms_actual / out.fitted);
@@ -399,14 +439,10 @@ TEST(Fit, CalibrationCarriesTheUnits) {
 }
 
 TEST(Fit, WarnReportsWhatRefuseRefuses) {
-  // A 120 degree cap: refused by default for its coverage (RefusesACapWithAHint); with
-  // kWarn the same fit is returned as usable, its figures and the sentences kept.
-  SimulationOptions simulation;
-  simulation.truth = thesis_truth();
-  simulation.trajectory = Trajectory::kCap;
-  simulation.cap_half_angle_deg = 60.0;
-  simulation.samples = 3000;
-  const Eigen::Matrix3Xd raw = simulate(simulation).raw;
+  // The noisy 120 degree cap: refused by default for its predicted heading error
+  // (RefusesACapWithAHint); with kWarn the same fit is returned as usable, its figures
+  // and the sentences kept.
+  const Eigen::Matrix3Xd raw = noisy_cap(kSeed).raw;
   FitOptions options;
   const FitSummary refused = fit(raw, options);
   ASSERT_FALSE(refused.ok());

@@ -56,6 +56,10 @@ struct Flags {
   std::string model = "symmetric";
   std::string loss = "huber";
   double max_heading_error_deg = magcal::FitOptions().max_heading_error_deg;
+  double min_coverage_percent = 100.0 * magcal::FitOptions().min_coverage;
+  std::string weighting = magcal::to_string(magcal::FitOptions().weighting);
+  std::optional<double> inclination_deg;
+  bool no_accel = false;  // --no-accel: the log's accelerometer is not used
   std::int64_t max_samples = 0;
   bool verbose = false;
   std::string apply;  // --apply CAL.json: calibrate the input instead of fitting
@@ -66,9 +70,11 @@ struct Flags {
 };
 
 // The flags that only a fit uses: --apply refuses them rather than ignore them.
-constexpr const char* kFitOnlyFlags[] = {"--plot", "--format", "--model",
-                                         "--loss", "--field",  "--max-heading-error",
-                                         "--force"};
+constexpr const char* kFitOnlyFlags[] = {
+    "--plot",         "--format",    "--model",
+    "--loss",         "--field",     "--max-heading-error",
+    "--min-coverage", "--weighting", "--inclination",
+    "--no-accel",     "--force"};
 
 struct Config {
   magcal::ReadOptions read;
@@ -80,6 +86,8 @@ struct Config {
 std::string name_the_flag(const std::string& why) {
   return magcal_apps::name_the_flag(why,
                                     {{"max_heading_error_deg", "--max-heading-error"},
+                                     {"min_coverage", "--min-coverage"},
+                                     {"inclination_deg", "--inclination"},
                                      {"field_strength", "--field"},
                                      {"max_samples", "--max-samples"},
                                      {"columns", "--columns"},
@@ -139,6 +147,18 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
     config->fit.field_strength = value;
   }
   config->fit.max_heading_error_deg = flags.max_heading_error_deg;
+  if (!(flags.min_coverage_percent >= 0.0 && flags.min_coverage_percent <= 100.0)) {
+    *error = "--min-coverage must be a percentage from 0 to 100";
+    return false;
+  }
+  config->fit.min_coverage = flags.min_coverage_percent / 100.0;
+  if (!magcal::parse_weighting(flags.weighting, &config->fit.weighting)) {
+    *error =
+        "--weighting: unknown weighting '" + flags.weighting + "' (balanced or time)";
+    return false;
+  }
+  config->fit.inclination_deg = flags.inclination_deg;
+  config->fit.accelerometer.use = !flags.no_accel;
   config->fit.verbose = flags.verbose;
   if (!config->fit.Validate(&why)) {
     *error = name_the_flag(why);
@@ -302,7 +322,7 @@ int run(const Flags& flags) {
     return *code;
   }
   config.fit.raw_units = samples.units;  // known once the input is read
-  const magcal::FitSummary summary = magcal::fit(samples.raw, config.fit);
+  const magcal::FitSummary summary = magcal::fit(samples, config.fit);
   if (!summary.ok()) return refused(flags, samples, read, summary);
   return write_results(
       flags, config,
@@ -356,8 +376,19 @@ int main(int argc, char** argv) {
   app.add_option("--model", flags.model, "sphere, diagonal, symmetric (default) or auto");
   app.add_option("--loss", flags.loss, "none, huber (default) or cauchy");
   app.add_option("--max-heading-error", flags.max_heading_error_deg,
-                 "Refuse (exit 2) when the predicted RMS heading error exceeds this, "
-                 "degrees (default 1)");
+                 "Refuse (exit 2) when the predicted RMS heading error over the "
+                 "attitudes of use exceeds this, degrees (default 2)");
+  app.add_option("--min-coverage", flags.min_coverage_percent,
+                 "Also refuse when fewer than this percentage of the sphere's direction "
+                 "cells hold samples (default 0: the heading error decides)");
+  app.add_option("--weighting", flags.weighting,
+                 "balanced (default: each region of field directions counts about "
+                 "equally) or time (every sample equally)");
+  app.add_option("--inclination", flags.inclination_deg,
+                 "The field's inclination (dip) here, degrees (World Magnetic Model); "
+                 "default: from the accelerometer, else 60");
+  app.add_flag("--no-accel", flags.no_accel,
+               "Do not use the log's accelerometer and gyroscope columns");
   app.add_option("--max-samples", flags.max_samples,
                  "Keep at most N samples, chosen to preserve coverage (0: all)");
   app.add_flag("-v,--verbose", flags.verbose, "Print the full fit and read reports");

@@ -97,12 +97,27 @@ std::string write_text(const FitResult& result) {
          format("%.3g", summary.rms_after_percent) + " %)\n";
   if (summary.predicted_heading_error_deg > 0.0) {
     out += "heading error:  " + format("%.3g", summary.predicted_heading_error_deg) +
-           " deg RMS (predicted";
+           " deg RMS (predicted, over " + magcal::to_string(summary.heading_envelope);
     if (summary.model_error_deg > 0.0) {
       out += "; model error " + format("%.3g", summary.model_error_deg) + " deg of it";
     }
     out += ")\n";
+    out += "                visited directions " +
+           format("%.3g", summary.predicted_heading_error_visited_deg) +
+           " deg, whole sphere " +
+           format("%.3g", summary.predicted_heading_error_sphere_deg) +
+           " deg, noise alone " +
+           format("%.3g", summary.predicted_heading_error_noise_deg) + " deg\n";
+    out += "inclination:    " + format("%.3g", summary.inclination_deg) + " deg (" +
+           magcal::to_string(summary.inclination_source);
+    if (summary.static_samples > 0) {
+      out +=
+          ", " + std::to_string(summary.static_samples) + " static accelerometer samples";
+    }
+    out += ")\n";
   }
+  out += "weighting:      " + std::string(magcal::to_string(summary.weighting)) + " (" +
+         format("%.0f", summary.effective_samples) + " effective samples)\n";
   if (summary.coverage.cells > 0) {
     out += "coverage:       " + format("%.0f", 100.0 * summary.coverage.fraction) +
            " % of " + std::to_string(summary.coverage.cells) + " cells";

@@ -64,6 +64,10 @@ struct Coverage {
   // Empty when the spread is adequate along every direction.
   std::vector<Eigen::Vector3d> weak_axes;
   std::vector<std::string> hints;
+  // The directions lie on one circle (CoverageOptions::single_axis_ratio): the device
+  // turned about rotation_axis (sensor frame, unit) only, like a vehicle turning level.
+  bool single_axis = false;
+  Eigen::Vector3d rotation_axis = Eigen::Vector3d::Zero();
 };
 
 // Index in [0, cells) of the equal-area cell holding direction `direction` (any non-zero

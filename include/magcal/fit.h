@@ -20,6 +20,7 @@
 
 #include "magcal/calibration.h"
 #include "magcal/coverage.h"
+#include "magcal/samples.h"
 
 namespace magcal {
 
@@ -70,11 +71,13 @@ struct RobustOptions {
   // its radius. 0.1: noise of 1 % of the field is a poor sensor, 10 % is a disturbed
   // field or a cloud of static noise.
   double max_median_relative_residual = 0.1;
-  // When the algebraic start fails, it is retried without the samples farther than this
-  // many median distances from the samples' robust centre (gross readings: an HMC5883L's
-  // -4096 overflow marker, a burst next to a magnet). 5: well above the spread of
-  // distances on any magnetometer's ellipsoid (semi-axes within a factor 2.3).
-  double gross_distance_ratio = 5.0;
+  // The algebraic start is refitted without the samples beyond this many robust sigmas
+  // of its relative residual, round after round until a round trims no new sample
+  // (at most start_trim_rounds). 3: 0.3 % of Gaussian samples, while an outlier inside
+  // the cloud that pulls the quartic residual stands out. 6 rounds: the trimmed fits
+  // converge in 2 to 4 on 2 % of outliers of 3 to 10 times the field.
+  double start_trim_sigmas = 3.0;
+  int start_trim_rounds = 6;
   // Saturation: fewest samples sharing an axis's extreme value before they count as a
   // plateau that may be clipped. 10: fewer cannot be told from noise (clip_sigmas).
   int min_clipped_samples = 10;
@@ -97,6 +100,93 @@ enum class OnPoorQuality {
   kWarn,    // report: kOk, with the refusal's sentence in FitSummary::warnings
 };
 
+// How the samples count in the fit (docs/bound.md, "Direction balance").
+enum class Weighting {
+  // Each region of the sphere of field directions counts about equally, however long
+  // the device stayed there (BalanceOptions). With model error in the data (a field that
+  // varies over the volume the device moves in, as in any lab or vehicle), time
+  // weighting favours the directions where the device rested.
+  kDirectionBalanced,
+  // Every sample counts once: the plain maximum-likelihood fit, efficient when the only
+  // error is white sensor noise.
+  kTime,
+};
+
+const char* to_string(Weighting weighting);
+// Parse "balanced", "time".
+bool parse_weighting(const std::string& text, Weighting* weighting);
+
+// The direction balance (Weighting::kDirectionBalanced): the calibrated directions of
+// the algebraic start are binned into equal-area cells, and a cell that holds more than
+// `cap` times the median count counts as `cap` median cells; every other sample keeps
+// weight 1, so on evenly covered data the fit is the maximum-likelihood one.
+struct BalanceOptions {
+  // Equal-area cells. 1600, about 5 degrees across: fine enough to even out where a hand
+  // lingers within a coverage cell (on the BROAD trials 1600 and 6400 cells give the same
+  // fits, 100 cells half the gain).
+  int cells = 1600;
+  // A cell counts as at most this many median cells. 2: on evenly covered data a cell
+  // exceeds twice the median count with Poisson probability under 0.5 % at any N, so the
+  // fit keeps the white-noise efficiency; where the device lingered (tens of times the
+  // median) it is brought down to about the rest.
+  double cap = 2.0;
+  // The median count is taken as at least this many samples. With few samples per cell
+  // the median of Poisson counts is a coarse quantile (1 for 800 samples in 1600 cells)
+  // and a cap of 2 x 1 would lower every cell that holds 3 by chance; from 4 up, a cell
+  // passes cap x 4 = 8 by chance with probability under 2 % (Poisson, mean 4).
+  double min_median_count = 4.0;
+
+  // True when cells is in 1..10^6, cap and min_median_count finite and >= 1.
+  bool Validate(std::string* error) const;
+};
+
+// How the predicted heading error takes in what white noise does not explain
+// (docs/bound.md, "Structured residual").
+struct UncertaintyOptions {
+  // Time blocks of the block sandwich (structure correlated in time). 50: blocks long
+  // enough to hold a disturbance's correlation (3 s at 100 Hz in a 143 s log), and enough
+  // of them that under white noise the sandwich's size scatters by only
+  // sqrt(2 / (50 - 9)) = 22 %.
+  int time_blocks = 50;
+  // Equal-area direction cells for the repeatability of the residual. 100 (the coverage
+  // grid, about 20 degrees across): a cell is revisited in a normal calibration dance,
+  // and structure finer than a cell averages out within it.
+  int repeat_cells = 100;
+  // Fewest revisited cells for the repeatability to be assessed. 10: below that the
+  // standard error of the mean over cells is itself unreliable.
+  int min_revisited_cells = 10;
+  // A structure counts fully from this many standard errors of its white-noise scatter
+  // (none below 1, linear between). 3: on an exact model the prediction then rises by
+  // about 1 % on average.
+  double significance = 3.0;
+
+  // True when time_blocks >= 2, repeat_cells >= 1, min_revisited_cells >= 2 and
+  // significance is positive and finite.
+  bool Validate(std::string* error) const;
+};
+
+// Static samples of an accelerometer, whose reading is the vertical (FitSummary's
+// heading figures; docs/bound.md, "Predicted heading error").
+struct AccelerometerOptions {
+  // fit(const Samples&) uses a log's accelerometer and gyroscope when it has them.
+  bool use = true;
+  // A sample is static when |a| is within this fraction of g (the median |a| of the
+  // log, so any unit works). 0.03: a hand moving a board at 0.3 m/s^2 is still static to
+  // 2 degrees of tilt.
+  double static_tolerance = 0.03;
+  // And, with a gyroscope, when its rate is below this (rad/s in the log's gyro units
+  // converted; deg/s logs are converted). 0.2 rad/s: 11 deg/s, a slow turn.
+  double static_rate_radps = 0.2;
+
+  bool Validate(std::string* error) const;
+};
+
+// The inclination assumed when neither FitOptions::inclination_deg nor an accelerometer
+// nor a single-axis sweep tells it: 60 degrees, mid-latitude Europe, North America and
+// East Asia, where most users are. Give --inclination for another place: the heading
+// error scales with 1 / cos(inclination).
+inline constexpr double kDefaultInclinationDeg = 60.0;
+
 struct FitOptions {
   // The symmetric model is the one that represents a rotated, skewed ellipsoid.
   Model model = Model::kSymmetric;
@@ -118,17 +208,17 @@ struct FitOptions {
   // field_strength is given; without it the calibrated values stay in raw_units
   // (det W = 1), and so does Calibration::field_units.
   std::string field_units;
-  // Refuse when the predicted RMS heading error exceeds this, in degrees. 1 degree is
-  // the accuracy a consumer-grade compass is expected to reach.
-  double max_heading_error_deg = 1.0;
+  // Refuse when the predicted RMS heading error over the attitudes of use exceeds this,
+  // in degrees. 2: the prediction counts the residual's structure (a field that changes
+  // with time or position), and a good calibration of a MEMS magnetometer in a room
+  // (the BROAD trials under optical truth) is 1-2 deg; a tighter limit refuses it.
+  double max_heading_error_deg = 2.0;
   // Refuse (kIllConditioned) when fewer than this fraction of the coverage cells hold
-  // calibrated samples. The predicted heading error assumes the ellipsoid model holds
-  // exactly in directions never visited; below half the sphere the calibration is mostly
-  // extrapolation, where any unmodelled error (temperature drift, a field that moves with
-  // the sensor) grows unchecked. 0.5: a 120 degree cap covers about 35 % of the cells and
-  // a flat +-20 degree sweep about 32 % (both refused); an upper hemisphere at 60 degrees
-  // inclination about 80 %.
-  double min_coverage = 0.5;
+  // calibrated samples. 0: off. The verdict comes from the predicted heading error over
+  // the attitudes of use, which already accounts for directions never visited (a flat
+  // +-20 degree sweep covers about 32 % of the cells and calibrates a vehicle well); this
+  // is for a user who wants a coverage rule on top.
+  double min_coverage = 0.0;
   // Refuse a fit that misses min_coverage or max_heading_error_deg (kRefuse), or return
   // it as kOk with warnings (kWarn: live figures while logging, where the user is still
   // turning the device). Invalid data, a model the data cannot pin down and a failed
@@ -138,6 +228,19 @@ struct FitOptions {
   CoverageOptions coverage;
   // Outlier, loss-scale, gross-reading and saturation thresholds.
   RobustOptions robust;
+  // How the samples count (direction-balanced or plain time weighting) and the balance.
+  Weighting weighting = Weighting::kDirectionBalanced;
+  BalanceOptions balance;
+  // How the prediction takes in the residual's structure.
+  UncertaintyOptions uncertainty;
+  // The field's inclination (dip) below the horizon where the device is used, degrees
+  // in [-90, 90], e.g. from the World Magnetic Model: it turns the field-direction error
+  // into compass heading error where the vertical of a sample is unknown. Unset: from
+  // the accelerometer's static samples when there are any, else from the sweep of a
+  // single-axis log, else kDefaultInclinationDeg (FitSummary::inclination_source).
+  std::optional<double> inclination_deg;
+  // Which accelerometer samples are static (their reading is the vertical).
+  AccelerometerOptions accelerometer;
   // Fewest samples accepted. 10 = 9 parameters + 1.
   std::int64_t min_samples = 10;
   // Refine with Ceres. false returns the algebraic fit (for comparison and tests).
@@ -220,23 +323,70 @@ struct FitSummary {
   std::string solver_report;  // Ceres' brief report (full report when verbose)
 
   // Covariance of the 9 parameters (b_x, b_y, b_z, W_xx, W_xy, W_xz, W_yy, W_yz, W_zz),
-  // in the units of b and W, from the Schur complement of the information matrix with the
-  // latent directions as nuisance, times the estimated noise variance. For the sphere and
-  // diagonal models the fixed entries have zero variance.
+  // in the units of b and W: from white sensor noise (the Schur complement of the
+  // weighted information, the latent directions eliminated), from structure correlated
+  // in time (a block sandwich) and from structure repeatable over directions that the
+  // ellipsoid absorbs (docs/bound.md). For the sphere and diagonal models the fixed
+  // entries have zero variance.
   Eigen::Matrix<double, 9, 9> covariance = Eigen::Matrix<double, 9, 9>::Zero();
-  // Predicted RMS heading error over the sphere of field directions, degrees: the noise
-  // in the parameters and, for the sphere and diagonal models, model_error_deg.
+
+  // Predicted RMS compass heading error, degrees, over the attitudes of use: the one
+  // max_heading_error_deg judges. heading_envelope says which attitudes those are.
+  // It includes the parameters' uncertainty (white noise and structure) and, for the
+  // sphere and diagonal models, model_error_deg.
   double predicted_heading_error_deg = 0.0;
+  // The same over the field directions the log visited, and over the whole sphere of
+  // field directions (vertical unknown). A sphere figure above max_heading_error_deg
+  // warns (FitSummary::warnings) with the rotation hint.
+  double predicted_heading_error_visited_deg = 0.0;
+  double predicted_heading_error_sphere_deg = 0.0;
+  // The part of predicted_heading_error_deg that white sensor noise alone explains.
+  double predicted_heading_error_noise_deg = 0.0;
+  // Predicted RMS angle of the calibrated field direction in 3-D over the sphere,
+  // degrees (what the Cramer-Rao suites compare with the bound).
+  double predicted_direction_error_deg = 0.0;
+  // Which attitudes predicted_heading_error_deg is over.
+  enum class HeadingEnvelope {
+    kVertical,   // every heading at each tilt the log visited (accelerometer verticals)
+    kSweepAxis,  // the sweep of a single-axis log, its axis taken as the vertical
+    kSphere,     // every attitude: the log does not say how the device will be held
+  };
+  HeadingEnvelope heading_envelope = HeadingEnvelope::kSphere;
+  // The inclination the heading figures use, degrees, and where it came from.
+  enum class InclinationSource {
+    kGiven,          // FitOptions::inclination_deg
+    kAccelerometer,  // the angle between gravity and the field in the static samples
+    kSweep,          // the angle of a single-axis sweep's directions to its axis
+    kAssumed,        // kDefaultInclinationDeg
+  };
+  double inclination_deg = kDefaultInclinationDeg;
+  InclinationSource inclination_source = InclinationSource::kAssumed;
+  // Static accelerometer samples the verticals came from (0 without an accelerometer).
+  std::int64_t static_samples = 0;
+  // The weighting used, and the effective number of samples it left: (sum w)^2 / sum w^2.
+  Weighting weighting = Weighting::kDirectionBalanced;
+  double effective_samples = 0.0;
+  // The residual's parts: white sensor noise sigma from second differences in time
+  // (input units), the RMS beyond it (sqrt(noise_sigma^2 - white^2), input units), the
+  // residual's correlation time in samples, and whether structure correlated in time or
+  // repeatable over directions was found (each counted in proportion to its
+  // significance, UncertaintyOptions::significance).
+  double white_noise_sigma = 0.0;
+  double structured_residual = 0.0;
+  std::int64_t residual_correlation_samples = 0;
+  bool time_correlated_structure = false;
+  bool repeatable_structure = false;
   // The heading error a restricted model (sphere, diagonal) adds because it cannot
   // represent the ellipsoid the data lie on: the RMS direction difference from the
   // largest larger model the data pin down (symmetric, else diagonal), less what noise
-  // explains of it (docs/bound.md). 0 for symmetric.
+  // explains of it (docs/bound.md), in degrees of field direction. 0 for symmetric.
   double model_error_deg = 0.0;
 
   Coverage coverage;
 
-  // With OnPoorQuality::kWarn, the sentences a refusal would have given (coverage, then
-  // heading error), also appended to the message; empty otherwise.
+  // Sentences about figures that miss a limit without a refusal: the whole-sphere heading
+  // error above max_heading_error_deg (with the rotation hint); and, with
+  // OnPoorQuality::kWarn, what a refusal would have said. Also appended to the message.
   std::vector<std::string> warnings;
 
   bool ok() const { return status == FitStatus::kOk; }
@@ -246,6 +396,15 @@ struct FitSummary {
 
 // Fits a calibration to raw samples (3 x N, input units).
 FitSummary fit(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const FitOptions& options);
+
+// Fits a calibration to a log's samples: the magnetometer, and, when the log has them and
+// options.accelerometer.use, the accelerometer and gyroscope, which tell the attitudes of
+// use and the inclination the heading figures are for (AccelerometerOptions). Samples'
+// units become the calibration's raw units when options.raw_units is empty.
+FitSummary fit(const Samples& samples, const FitOptions& options);
+
+const char* to_string(FitSummary::HeadingEnvelope envelope);
+const char* to_string(FitSummary::InclinationSource source);
 
 }  // namespace magcal
 

@@ -3,7 +3,7 @@
 # exists in the module and the other way round.
 import enum
 import os
-from typing import IO, Any, ClassVar, Iterable, Optional, Sequence, Tuple, Union
+from typing import IO, Any, ClassVar, Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -273,6 +273,36 @@ class Fit:
     @property
     def predicted_heading_error_deg(self) -> float: ...
     @property
+    def heading_envelope(self) -> str: ...
+    @property
+    def predicted_heading_error_visited_deg(self) -> float: ...
+    @property
+    def predicted_heading_error_sphere_deg(self) -> float: ...
+    @property
+    def predicted_heading_error_noise_deg(self) -> float: ...
+    @property
+    def predicted_direction_error_deg(self) -> float: ...
+    @property
+    def inclination_deg(self) -> float: ...
+    @property
+    def inclination_source(self) -> str: ...
+    @property
+    def static_samples(self) -> int: ...
+    @property
+    def weighting(self) -> str: ...
+    @property
+    def effective_samples(self) -> float: ...
+    @property
+    def white_noise_sigma(self) -> float: ...
+    @property
+    def structured_residual(self) -> float: ...
+    @property
+    def time_correlated_structure(self) -> bool: ...
+    @property
+    def repeatable_structure(self) -> bool: ...
+    @property
+    def warnings(self) -> List[str]: ...
+    @property
     def model_error_deg(self) -> float: ...
     @property
     def coverage(self) -> Coverage: ...
@@ -295,14 +325,17 @@ def fit(
     field: Optional[float] = None,
     field_units: str = "",
     raw_units: Optional[str] = None,
-    max_heading_error: float = 1.0,
+    max_heading_error: float = 2.0,
     loss_scale: float = 0.0,
-    min_coverage: float = 0.5,
+    min_coverage: float = 0.0,
     min_samples: int = 10,
     max_iterations: int = 100,
     min_reciprocal_condition: float = 1e-10,
     refine: bool = True,
     verbose: bool = False,
+    weighting: str = "balanced",
+    inclination: Optional[float] = None,
+    use_accel: bool = True,
 ) -> Fit: ...
 
 class Simulation:

@@ -41,9 +41,17 @@ field              local field strength, e.g. 48.5; default: keep the input's un
                    (det W = 1, field_strength is the fitted radius)
 field_units        units of field, e.g. "uT"; they become Calibration.field_units
 raw_units          units of an array's samples (Samples carry their own)
-max_heading_error  refuse when the predicted RMS heading error exceeds this, degrees
+max_heading_error  refuse when the predicted RMS heading error over the attitudes of
+                   use exceeds this, degrees
 loss_scale         robust loss scale in raw units; <= 0: 2 x the robust noise sigma
-min_coverage       refuse below this fraction of the sphere's coverage cells
+min_coverage       also refuse below this fraction of the sphere's coverage cells
+                   (default 0: the predicted heading error decides)
+weighting          balanced (default: each region of field directions counts about
+                   equally, however long the device stayed there) or time
+inclination        the field's inclination (dip) here, degrees; default: from the
+                   accelerometer of a Samples that has one, else 60
+use_accel          use a Samples' accelerometer and gyroscope columns (default True):
+                   they tell the attitudes of use and the inclination
 min_samples        fewest samples accepted
 max_iterations     iteration cap of the refinement
 min_reciprocal_condition
@@ -72,6 +80,7 @@ std::string name_the_keyword(const std::string& why) {
   static const std::pair<const char*, const char*> kKeywords[] = {
       {"max_heading_error_deg", "max_heading_error"},
       {"field_strength", "field"},
+      {"inclination_deg", "inclination"},
   };
   for (const auto& [field, keyword] : kKeywords) {
     const std::string name = field;
@@ -92,10 +101,10 @@ std::shared_ptr<FitResult> run_fit(py::handle samples, const FitArguments& argum
   if (py::isinstance<Recording>(samples)) {
     result->input = samples.cast<std::shared_ptr<Recording>>();
     units = result->input->samples.units;
-    const Eigen::Matrix3Xd& raw = result->input->samples.raw;
+    const magcal::Samples& recorded = result->input->samples;
     py::gil_scoped_release release;
     const magcal::ScopedQuietSolverLogging quiet;  // no glog lines from Ceres
-    result->summary = magcal::fit(raw, arguments.options);
+    result->summary = magcal::fit(recorded, arguments.options);
   } else {
     const RawSamples raw(samples, "samples");
     const RawView view = raw.view();
@@ -122,7 +131,8 @@ std::shared_ptr<FitResult> fit(const py::object& samples, const std::string& mod
                                double max_heading_error, double loss_scale,
                                double min_coverage, std::int64_t min_samples,
                                int max_iterations, double min_reciprocal_condition,
-                               bool refine, bool verbose) {
+                               bool refine, bool verbose, const std::string& weighting,
+                               std::optional<double> inclination, bool use_accel) {
   FitArguments arguments;
   FitOptions& options = arguments.options;
   if (!magcal::parse_model(model, &options.model)) {
@@ -141,6 +151,12 @@ std::shared_ptr<FitResult> fit(const py::object& samples, const std::string& mod
   options.min_reciprocal_condition = min_reciprocal_condition;
   options.refine = refine;
   options.verbose = verbose;
+  if (!magcal::parse_weighting(weighting, &options.weighting)) {
+    throw py::value_error("weighting: unknown weighting '" + weighting +
+                          "' (balanced or time)");
+  }
+  options.inclination_deg = inclination;
+  options.accelerometer.use = use_accel;
   std::string why;
   if (!options.Validate(&why)) throw py::value_error(name_the_keyword(why));
   if (!field && !field_units.empty()) {
@@ -277,7 +293,44 @@ void bind_fit_class(py::module_& m) {
           },
           "names of the covariance's rows and columns")
       .MAGCAL_SUMMARY_FIELD(predicted_heading_error_deg,
-                            "predicted RMS heading error over all field directions, deg")
+                            "predicted RMS heading error over the attitudes of use "
+                            "(heading_envelope), deg: the verdict's figure")
+      .def_property_readonly(
+          "heading_envelope",
+          [](const FitResult& r) {
+            return magcal::to_string(r.summary.heading_envelope);
+          },
+          "which attitudes predicted_heading_error_deg is over")
+      .MAGCAL_SUMMARY_FIELD(predicted_heading_error_visited_deg,
+                            "the same over the field directions the log visited, deg")
+      .MAGCAL_SUMMARY_FIELD(predicted_heading_error_sphere_deg,
+                            "the same over the whole sphere, deg")
+      .MAGCAL_SUMMARY_FIELD(predicted_heading_error_noise_deg,
+                            "the part white sensor noise alone explains, deg")
+      .MAGCAL_SUMMARY_FIELD(predicted_direction_error_deg,
+                            "predicted RMS 3-D field-direction error, whole sphere, deg")
+      .MAGCAL_SUMMARY_FIELD(inclination_deg, "the inclination the heading figures use")
+      .def_property_readonly(
+          "inclination_source",
+          [](const FitResult& r) {
+            return magcal::to_string(r.summary.inclination_source);
+          },
+          "given, accelerometer, sweep or assumed")
+      .MAGCAL_SUMMARY_FIELD(static_samples, "static accelerometer samples used")
+      .def_property_readonly(
+          "weighting",
+          [](const FitResult& r) { return magcal::to_string(r.summary.weighting); },
+          "balanced or time")
+      .MAGCAL_SUMMARY_FIELD(effective_samples, "(sum w)^2 / sum w^2 of the fit's weights")
+      .MAGCAL_SUMMARY_FIELD(white_noise_sigma,
+                            "white noise sigma from the residual's second differences")
+      .MAGCAL_SUMMARY_FIELD(structured_residual,
+                            "RMS of the residual beyond white noise, raw units")
+      .MAGCAL_SUMMARY_FIELD(time_correlated_structure,
+                            "the residual has structure correlated in time")
+      .MAGCAL_SUMMARY_FIELD(repeatable_structure,
+                            "the residual has structure repeatable over directions")
+      .MAGCAL_SUMMARY_FIELD(warnings, "what a kWarn fit or the whole sphere warns of")
       .MAGCAL_SUMMARY_FIELD(model_error_deg,
                             "heading error a restricted model adds, deg (0: symmetric)")
       .MAGCAL_SUMMARY_FIELD(coverage, "the Coverage of the calibrated directions")
@@ -357,7 +410,10 @@ void bind_fit(py::module_& m) {
         py::arg("min_samples") = defaults.min_samples,
         py::arg("max_iterations") = defaults.max_iterations,
         py::arg("min_reciprocal_condition") = defaults.min_reciprocal_condition,
-        py::arg("refine") = defaults.refine, py::arg("verbose") = defaults.verbose);
+        py::arg("refine") = defaults.refine, py::arg("verbose") = defaults.verbose,
+        py::arg("weighting") = std::string(magcal::to_string(defaults.weighting)),
+        py::arg("inclination") = py::none(),
+        py::arg("use_accel") = defaults.accelerometer.use);
 }
 
 }  // namespace magcal_python

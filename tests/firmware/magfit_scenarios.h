@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "magcal/calibration.h"
+#include "magcal/fit.h"
 #include "magcal/simulate.h"
 #include "magfit.h"
 
@@ -51,6 +52,17 @@ MagfitResult run_device(Magfit* fit, const std::vector<float>& samples,
                         const MagfitSettings& settings = kDefaultMagfitSettings);
 
 Calibration to_calibration(const FirmwareCalibration& calibration);
+
+// The library's options with the device's coverage rule: the device refuses below half
+// the sphere's cells (magfit.h's min_coverage), where the library's default lets the
+// predicted heading error decide (a flat sweep calibrates a vehicle). Its predicted
+// heading error is the 3-D direction error over the sphere from white noise, which the
+// library reports as FitSummary::predicted_direction_error_deg.
+inline FitOptions device_rules() {
+  FitOptions options;
+  options.min_coverage = 0.5;
+  return options;
+}
 
 }  // namespace magcal::firmware_test
 

@@ -73,7 +73,7 @@ void ExpectComparable(const Scenario& scenario, int trials, std::int64_t samples
   double host_square = 0.0, device_square = 0.0;
   for (int trial = 0; trial < trials; ++trial) {
     const Simulation simulation = simulate_trial(scenario, trial, samples);
-    const FitSummary host = fit(simulation.raw, FitOptions());
+    const FitSummary host = fit(simulation.raw, device_rules());
     const MagfitResult device = run_device(&g_fit, to_float(simulation.raw));
     const std::string where = scenario.name + " trial " + std::to_string(trial);
     ASSERT_TRUE(all_finite(device)) << where;
@@ -88,8 +88,8 @@ void ExpectComparable(const Scenario& scenario, int trials, std::int64_t samples
     EXPECT_EQ(device.status, MAGFIT_OK)
         << where << ": " << magfit_status_name(device.status) << ", "
         << magfit_reason_name(device.reason);
-    EXPECT_NEAR(device.predicted_heading_error_deg, host.predicted_heading_error_deg,
-                kPredictionTolerance * host.predicted_heading_error_deg)
+    EXPECT_NEAR(device.predicted_heading_error_deg, host.predicted_direction_error_deg,
+                kPredictionTolerance * host.predicted_direction_error_deg)
         << where;
     EXPECT_NEAR(device.coverage, host.coverage.fraction, kCoverageTolerance) << where;
     const double host_error =
@@ -153,7 +153,7 @@ MagfitStatus expected_status(FitStatus status) {
 // Both fits on `raw`: the same status, and the same offending sample.
 void ExpectSameRefusal(const Eigen::Matrix3Xd& raw, MagfitReason reason,
                        const std::string& what) {
-  const FitSummary host = fit(raw, FitOptions());
+  const FitSummary host = fit(raw, device_rules());
   const MagfitResult device = run_device(&g_fit, to_float(raw));
   EXPECT_FALSE(host.ok()) << what;
   EXPECT_EQ(device.status, expected_status(host.status))
@@ -266,7 +266,7 @@ TEST(MagfitRun, ADeviceThatSatStillBeforeTurningIsCalibrated) {
         turning.raw.col(0) + Eigen::Vector3d(noise(random), noise(random), noise(random));
   }
   raw.rightCols(turning.raw.cols()) = turning.raw;
-  const FitSummary host = fit(raw, FitOptions());
+  const FitSummary host = fit(raw, device_rules());
   const MagfitResult device = run_device(&g_fit, to_float(raw));
   ASSERT_TRUE(host.ok()) << host.message;
   ASSERT_EQ(device.status, MAGFIT_OK)

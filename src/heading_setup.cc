@@ -1,0 +1,127 @@
+#include "heading_setup.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "printf_string.h"
+#include "robust_statistics.h"
+
+namespace magcal::internal {
+
+double gyro_to_radps(const std::string& units) {
+  if (units == "rad/s") return 1.0;
+  if (units == "deg/s") return 3.14159265358979323846 / 180.0;
+  return 0.0;
+}
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDegreesPerRadian = 180.0 / kPi;
+
+// The calibrated direction of a raw sample under an ellipsoid: M^-1 (m - c), unit.
+Eigen::Vector3d calibrated_direction(const Eigen::Matrix3d& shape_inverse,
+                                     const Eigen::Vector3d& centre,
+                                     const Eigen::Vector3d& raw) {
+  return (shape_inverse * (raw - centre)).normalized();
+}
+
+}  // namespace
+
+HeadingSetup::HeadingSetup(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                           const Ellipsoid& start, const Coverage& start_coverage,
+                           const InertialSamples& inertial, const FitOptions& options) {
+  if (inertial.accel != nullptr && inertial.accel->cols() == raw.cols()) {
+    use_accelerometer(raw, start, inertial, options);
+  }
+  if (verticals_.cols() == 0 && start_coverage.single_axis) {
+    // A single-axis sweep: its axis is the vertical, and the directions' component along
+    // it is the sine of the inclination.
+    sweep_axis_ = start_coverage.rotation_axis.normalized();
+    const Eigen::Matrix3d shape_inverse = start.shape.inverse();
+    double sum = 0.0;
+    for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+      sum +=
+          calibrated_direction(shape_inverse, start.centre, raw.col(i)).dot(*sweep_axis_);
+    }
+    const double mean =
+        std::clamp(std::abs(sum) / static_cast<double>(raw.cols()), 0.0, 1.0);
+    inclination_deg_ = std::asin(mean) * kDegreesPerRadian;
+    source_ = FitSummary::InclinationSource::kSweep;
+  }
+  if (options.inclination_deg.has_value()) {
+    inclination_deg_ = *options.inclination_deg;
+    source_ = FitSummary::InclinationSource::kGiven;
+  }
+}
+
+void HeadingSetup::use_accelerometer(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                                     const Ellipsoid& start,
+                                     const InertialSamples& inertial,
+                                     const FitOptions& options) {
+  const Eigen::Matrix3Xd& accel = *inertial.accel;
+  const Eigen::Index n = raw.cols();
+  std::vector<double> magnitudes;
+  magnitudes.reserve(static_cast<std::size_t>(n));
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double a = accel.col(i).norm();
+    if (std::isfinite(a) && a > 0.0) magnitudes.push_back(a);
+  }
+  if (magnitudes.size() < static_cast<std::size_t>(kMinStaticSamples)) return;
+  const double gravity = median_in_place(&magnitudes);
+  const bool rate_known = inertial.gyro != nullptr && inertial.gyro->cols() == n &&
+                          inertial.gyro_to_radps > 0.0;
+  const AccelerometerOptions& limits = options.accelerometer;
+  const Eigen::Matrix3d shape_inverse = start.shape.inverse();
+  Eigen::Matrix3Xd verticals = Eigen::Matrix3Xd::Zero(3, n);
+  std::vector<double> dips;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double a = accel.col(i).norm();
+    if (!(std::abs(a - gravity) <= limits.static_tolerance * gravity)) continue;
+    if (rate_known) {
+      const double rate = inertial.gyro->col(i).norm() * inertial.gyro_to_radps;
+      if (!(rate <= limits.static_rate_radps)) continue;
+    }
+    const Eigen::Vector3d up = accel.col(i) / a;
+    const Eigen::Vector3d h =
+        calibrated_direction(shape_inverse, start.centre, raw.col(i));
+    if (!h.allFinite()) continue;
+    verticals.col(i) = up;
+    dips.push_back(std::asin(std::clamp(-up.dot(h), -1.0, 1.0)));
+  }
+  if (static_cast<std::int64_t>(dips.size()) < kMinStaticSamples) return;
+  std::vector<double> sorted = dips;
+  const double dip = median_in_place(&sorted);
+  Eigen::VectorXd deviations(static_cast<Eigen::Index>(dips.size()));
+  for (std::size_t k = 0; k < dips.size(); ++k) deviations(k) = dips[k] - dip;
+  const double spread_deg = robust_sigma(deviations) * kDegreesPerRadian;
+  if (spread_deg > kMaxInclinationSpreadDeg) {
+    warning_ = printf_string(
+        "the accelerometer was not used for the heading figures: the angle between it "
+        "and the field varies by %.0f deg across its %zu static samples, so its axes "
+        "are not the magnetometer's (on an MPU-9250 the AK8963's x and y are swapped "
+        "and z reversed)",
+        spread_deg, dips.size());
+    return;
+  }
+  verticals_ = std::move(verticals);
+  static_samples_ = static_cast<std::int64_t>(dips.size());
+  inclination_deg_ = dip * kDegreesPerRadian;
+  source_ = FitSummary::InclinationSource::kAccelerometer;
+}
+
+HeadingContext HeadingSetup::context() const {
+  HeadingContext context;
+  context.verticals = verticals_.cols() > 0 ? &verticals_ : nullptr;
+  context.sweep_axis = sweep_axis_;
+  context.inclination_rad = inclination_deg_ / kDegreesPerRadian;
+  return context;
+}
+
+FitSummary::HeadingEnvelope HeadingSetup::envelope() const {
+  if (verticals_.cols() > 0) return FitSummary::HeadingEnvelope::kVertical;
+  if (sweep_axis_) return FitSummary::HeadingEnvelope::kSweepAxis;
+  return FitSummary::HeadingEnvelope::kSphere;
+}
+
+}  // namespace magcal::internal

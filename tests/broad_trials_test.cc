@@ -1,0 +1,120 @@
+// Issue 12 on real recordings: the BROAD trials 02 and 21 (../shared/data/real), their
+// magnetometer distorted by known S, b (tests/support/real_trial.h), calibrated by
+// magcal with the trial's accelerometer and gyroscope, and judged under the optical
+// attitude:
+//   - magcal's heading error is at or below the best of the algebraic, calibrated-space
+//     and orthogonal maximum-likelihood (time-weighted magcal) fits on every draw, and
+//     its mean over the draws at or below the MotionCal-like fit's;
+//   - it accepts the calibration, and the measured heading error lies within 2x of the
+//     predicted one (0.5 <= measured / predicted <= 2).
+// Skips with a message when the real data is absent.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+
+#include "magcal/fit.h"
+#include "magcal/samples.h"
+#include "support/peer_fits.h"
+#include "support/real_trial.h"
+
+namespace magcal {
+namespace {
+
+using test_support::BroadTrial;
+using test_support::Distortion;
+using test_support::PeerFit;
+using test_support::RealTrial;
+
+constexpr int kDraws = 3;
+
+// The distorted trial as a log magcal_fit would read: magnetometer, accelerometer and
+// gyroscope columns with their units.
+Samples distorted_samples(const RealTrial& trial, const Distortion& distortion) {
+  Samples samples;
+  samples.raw = distortion.apply(trial.mag_uT);
+  samples.units = "uT";
+  samples.accel = trial.acc_mps2;
+  samples.accel_units = "m/s^2";
+  samples.gyro = trial.gyr_radps;
+  samples.gyro_units = "rad/s";
+  samples.time_s = trial.time_s;
+  samples.line_numbers.resize(static_cast<std::size_t>(trial.size()));
+  for (std::size_t i = 0; i < samples.line_numbers.size(); ++i) {
+    samples.line_numbers[i] = static_cast<std::int64_t>(i) + 2;
+  }
+  return samples;
+}
+
+// The orthogonal maximum-likelihood fit of |h| (magcal's own refinement) with plain
+// time weighting: what magcal did before the fit was direction-balanced.
+PeerFit time_weighted_peer(const Samples& samples) {
+  FitOptions options;
+  options.weighting = Weighting::kTime;
+  options.on_poor_quality = OnPoorQuality::kWarn;
+  const FitSummary summary = fit(samples, options);
+  PeerFit peer;
+  peer.method = "orthogonal ML (time-weighted)";
+  peer.calibration = summary.calibration;
+  peer.usable = summary.ok();
+  peer.accepted = summary.ok();
+  peer.message = summary.message;
+  return peer;
+}
+
+class BroadTrials : public ::testing::TestWithParam<BroadTrial> {};
+
+TEST_P(BroadTrials, BeatsThePeersAndPredictsItsError) {
+  RealTrial trial;
+  const test_support::TrialLoad load = test_support::load_broad_trial(GetParam(), &trial);
+  if (load.status == test_support::TrialStatus::kAbsent) GTEST_SKIP() << load.message;
+  ASSERT_TRUE(load.ok()) << load.message;
+  double magcal_sum = 0.0, motioncal_sum = 0.0;
+  for (int draw = 1; draw <= kDraws; ++draw) {
+    const Distortion distortion =
+        test_support::draw_distortion(static_cast<std::uint64_t>(draw));
+    const Samples samples = distorted_samples(trial, distortion);
+    const FitSummary summary = fit(samples, FitOptions());
+    ASSERT_TRUE(summary.ok()) << "draw " << draw << ": " << summary.message;
+    const double measured =
+        test_support::heading_error_deg(trial, samples.raw, summary.calibration);
+    const double predicted = summary.predicted_heading_error_deg;
+    double best_peer = 1e9;
+    std::string peer_figures;
+    for (const PeerFit& peer : {test_support::algebraic_peer(samples.raw),
+                                test_support::calibrated_space_peer(samples.raw),
+                                time_weighted_peer(samples)}) {
+      ASSERT_TRUE(peer.usable) << peer.method << ": " << peer.message;
+      const double error =
+          test_support::heading_error_deg(trial, samples.raw, peer.calibration);
+      best_peer = std::min(best_peer, error);
+      peer_figures += " " + peer.method + " " + std::to_string(error);
+    }
+    const PeerFit motioncal = test_support::motioncal_peer(samples.raw);
+    ASSERT_TRUE(motioncal.usable) << motioncal.message;
+    const double motioncal_error =
+        test_support::heading_error_deg(trial, samples.raw, motioncal.calibration);
+    std::printf(
+        "%s draw %d: magcal %.3f deg (predicted %.3f over %s, ratio %.2f);%s; "
+        "MotionCal-like %.3f\n",
+        test_support::to_string(GetParam()), draw, measured, predicted,
+        to_string(summary.heading_envelope), measured / predicted, peer_figures.c_str(),
+        motioncal_error);
+    EXPECT_LE(measured, best_peer) << "draw " << draw << ":" << peer_figures;
+    EXPECT_GE(measured / predicted, 0.5) << "draw " << draw;
+    EXPECT_LE(measured / predicted, 2.0) << "draw " << draw;
+    magcal_sum += measured;
+    motioncal_sum += motioncal_error;
+  }
+  EXPECT_LE(magcal_sum / kDraws, motioncal_sum / kDraws);
+}
+
+INSTANTIATE_TEST_SUITE_P(Real, BroadTrials,
+                         ::testing::Values(BroadTrial::k02SlowRotation,
+                                           BroadTrial::k21FastCombined),
+                         [](const ::testing::TestParamInfo<BroadTrial>& info) {
+                           return std::string(test_support::to_string(info.param));
+                         });
+
+}  // namespace
+}  // namespace magcal

@@ -88,6 +88,17 @@ FitSummary accept(FitSummary summary, const ModelFit& chosen, bool has_reference
             coverage_percent, 100.0 * options.min_coverage,
             summary.predicted_heading_error_deg, hint.c_str()));
   }
+  if (summary.coverage.single_axis) {
+    // One circle of field directions: the offset and shape along its axis are pinned
+    // down only by the wobble about the circle, and the fit's figures are first order in
+    // what it barely sees (a real one-axis log differs from the same sensor's full-sphere
+    // fit by 5 deg where it predicted 0.1).
+    poor.emplace_back(
+        FitStatus::kIllConditioned,
+        printf_string("the field directions lie on one circle (coverage %.0f %%): the "
+                      "calibration is pinned down in its plane only: %s",
+                      coverage_percent, hint.c_str()));
+  }
   const char* envelope = to_string(summary.heading_envelope);
   if (summary.predicted_heading_error_deg > options.max_heading_error_deg) {
     const bool model_error_dominates =

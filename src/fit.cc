@@ -119,6 +119,7 @@ bool assess_uncertainty(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   summary->predicted_heading_error_visited_deg = chosen.heading.visited_deg;
   summary->predicted_heading_error_sphere_deg = chosen.heading.sphere_deg;
   summary->predicted_direction_error_deg = chosen.predicted_direction_error_deg;
+  summary->predicted_direction_error_noise_deg = chosen.predicted_noise_direction_deg;
   const internal::HeadingErrorPrediction chosen_noise = noise_heading(chosen, setup);
   summary->predicted_heading_error_noise_deg = chosen_noise.use_deg;
   const internal::ResidualStructure& structure = chosen.structure;

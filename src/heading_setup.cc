@@ -1,6 +1,8 @@
 #include "heading_setup.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <vector>
 
@@ -14,6 +16,7 @@ double gyro_to_radps(const std::string& units) {
   if (units == "deg/s") return 3.14159265358979323846 / 180.0;
   return 0.0;
 }
+
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
@@ -26,6 +29,49 @@ Eigen::Vector3d calibrated_direction(const Eigen::Matrix3d& shape_inverse,
   return (shape_inverse * (raw - centre)).normalized();
 }
 
+// The axis a sweep turned about, when the calibrated directions form a band around one
+// (a vehicle turning, tilted a little): every 30-degree sector of azimuth about the axis
+// is visited, and no direction comes within kSweepHoleDeg of the axis on the band's side
+// (a cap or a hemisphere has directions there). The axis is the direction the
+// directions spread least along about their mean, signed towards the band.
+constexpr double kSweepHoleDeg = 15.0;
+constexpr int kSweepSectors = 12;
+
+std::optional<Eigen::Vector3d> band_axis(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                                         const Ellipsoid& start,
+                                         const Coverage& start_coverage) {
+  if (start_coverage.single_axis) return start_coverage.rotation_axis.normalized();
+  if (raw.cols() < kSweepSectors) return std::nullopt;
+  const Eigen::Matrix3d shape_inverse = start.shape.inverse();
+  Eigen::Matrix3Xd directions(3, raw.cols());
+  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
+    directions.col(i) = calibrated_direction(shape_inverse, start.centre, raw.col(i));
+  }
+  const Eigen::Vector3d mean = directions.rowwise().mean();
+  // Centred: about their mean the directions of a band spread least along its axis.
+  const Eigen::Matrix3Xd centred = directions.colwise() - mean;
+  const Eigen::Matrix3d scatter = centred * centred.transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(scatter);
+  Eigen::Vector3d axis = eigen.eigenvectors().col(0);
+  if (axis.dot(mean) < 0.0) axis = -axis;
+  const Eigen::Vector3d a = eigen.eigenvectors().col(1), b = eigen.eigenvectors().col(2);
+  const double hole = std::cos(kSweepHoleDeg / kDegreesPerRadian);
+  std::array<bool, kSweepSectors> visited{};
+  for (Eigen::Index i = 0; i < directions.cols(); ++i) {
+    const Eigen::Vector3d u = directions.col(i);
+    if (!u.allFinite()) continue;
+    if (u.dot(axis) > hole) return std::nullopt;  // at the axis: a cap, not a band
+    const double azimuth = std::atan2(u.dot(b), u.dot(a)) + kPi;
+    const int sector = std::min(kSweepSectors - 1,
+                                static_cast<int>(azimuth / (2.0 * kPi) * kSweepSectors));
+    visited[static_cast<std::size_t>(sector)] = true;
+  }
+  for (bool v : visited) {
+    if (!v) return std::nullopt;
+  }
+  return axis;
+}
+
 }  // namespace
 
 HeadingSetup::HeadingSetup(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
@@ -34,10 +80,12 @@ HeadingSetup::HeadingSetup(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   if (inertial.accel != nullptr && inertial.accel->cols() == raw.cols()) {
     use_accelerometer(raw, start, inertial, options);
   }
-  if (verticals_.cols() == 0 && start_coverage.single_axis) {
-    // A single-axis sweep: its axis is the vertical, and the directions' component along
-    // it is the sine of the inclination.
-    sweep_axis_ = start_coverage.rotation_axis.normalized();
+  const std::optional<Eigen::Vector3d> axis =
+      verticals_.cols() == 0 ? band_axis(raw, start, start_coverage) : std::nullopt;
+  if (axis) {
+    // A sweep about one axis: its axis is the vertical, and the directions' component
+    // along it is the sine of the inclination.
+    sweep_axis_ = *axis;
     const Eigen::Matrix3d shape_inverse = start.shape.inverse();
     double sum = 0.0;
     for (Eigen::Index i = 0; i < raw.cols(); ++i) {

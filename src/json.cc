@@ -323,6 +323,8 @@ std::string to_json(const Calibration& calibration, const FitSummary* summary,
     f["predicted_heading_error_noise_deg"] =
         number(summary->predicted_heading_error_noise_deg);
     f["predicted_direction_error_deg"] = number(summary->predicted_direction_error_deg);
+    f["predicted_direction_error_noise_deg"] =
+        number(summary->predicted_direction_error_noise_deg);
     f["model_error_deg"] = number(summary->model_error_deg);
     f["inclination_deg"] = number(summary->inclination_deg);
     f["inclination_source"] = to_string(summary->inclination_source);

@@ -343,11 +343,13 @@ TEST(Fit, RestrictedModelPredictsItsModelError) {
     EXPECT_GT(t.rms_actual, 0.5) << to_string(model);
     EXPECT_NEAR(t.rms_predicted / t.rms_actual, 1.0, 0.05) << to_string(model);
   }
-  // Refused with the default 1 deg limit, naming the cause.
+  // Refused with a 1 deg limit (the diagonal model's prediction is 1.6 deg over every
+  // attitude), naming the cause.
   SimulationOptions options;
   options.truth = thesis_truth();
   FitOptions fit_options;
   fit_options.model = Model::kDiagonal;
+  fit_options.max_heading_error_deg = 1.0;
   const FitSummary s = fit(simulate(options).raw, fit_options);
   EXPECT_EQ(s.status, FitStatus::kHeadingErrorTooLarge) << s.message;
   EXPECT_NE(s.message.find("cannot represent this distortion"), std::string::npos)

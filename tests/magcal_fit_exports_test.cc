@@ -313,7 +313,9 @@ TEST_F(MagcalFitExports, PlotOnARefusalIsTitledWithIt) {
     const std::string input = Path(std::string(c.name) + ".csv").string();
     std::ofstream(input) << c.log;
     const std::string svg_path = Path(std::string(c.name) + ".svg").string();
-    const RunResult r = Fit({input, "--plot", svg_path});
+    // The noise-free cap pins the calibration down, so the predicted heading error
+    // accepts it; a coverage rule (--min-coverage) refuses it after the fit.
+    const RunResult r = Fit({input, "--plot", svg_path, "--min-coverage", "50"});
     EXPECT_EQ(r.exit_code, 2) << c.name << ": " << r.err;
     EXPECT_EQ(r.err.find("magcal_fit: " + input + ": cannot calibrate"), 0u) << r.err;
     EXPECT_NE(r.err.find("wrote the refusal's figure to " + svg_path), std::string::npos)

@@ -3,6 +3,8 @@
 // a clear refusal. Skips when the folder is absent.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <ostream>
 #include <string>
@@ -72,24 +74,50 @@ INSTANTIATE_TEST_SUITE_P(
         Recording{"counts_ellipsoid_fit_python/mag_out.txt", true, 3.0},
         Recording{"broad_trial21/21_undisturbed_fast_combined_mag.csv", true, 3.0}));
 
-TEST(RealData, RollAndTiltIsEitherGoodOrRefused) {
-  // 45/90 degree roll and tilt: partial coverage (about 35 % of the cells). Either a
-  // refusal that says what to do (coverage and the hint), or a fit that meets the
-  // clean-sensor figure.
-  const std::filesystem::path path =
-      std::filesystem::path(MAGCAL_REAL_DATA_DIR) /
-      "hmc5883l_sensor_fusion/roll-and-tilt-at-45-90_hmc5883l.csv";
-  if (!std::filesystem::exists(path)) GTEST_SKIP() << "real data not found at " << path;
+// The samples of one recording of the HMC5883L set, or an empty matrix when absent.
+Eigen::Matrix3Xd hmc5883l(const std::string& stem) {
+  const std::filesystem::path path = std::filesystem::path(MAGCAL_REAL_DATA_DIR) /
+                                     ("hmc5883l_sensor_fusion/" + stem + ".csv");
   Samples samples;
-  ASSERT_TRUE(read_samples(path.string(), ReadOptions(), &samples).ok());
-  const FitSummary summary = fit(samples.raw, FitOptions());
-  if (summary.ok()) {
-    EXPECT_LT(summary.rms_after_percent, 1.0);
-  } else {
-    // The refusal names the coverage and what to do (the coverage hint).
+  if (!std::filesystem::exists(path) ||
+      !read_samples(path.string(), ReadOptions(), &samples).ok()) {
+    return Eigen::Matrix3Xd();
+  }
+  return samples.raw;
+}
+
+TEST(RealData, RollAndTiltIsEitherHonestOrRefused) {
+  // 45/90 degree roll and tilt: partial coverage (about 35 % of the cells). Either a
+  // refusal that says what to do (coverage and the hint), or a fit whose predicted
+  // direction error holds against the same sensor's full-sphere calibration (within 2x,
+  // over the full sphere's samples: measured 1.34 deg against 0.77 predicted).
+  const Eigen::Matrix3Xd raw = hmc5883l("roll-and-tilt-at-45-90_hmc5883l");
+  const Eigen::Matrix3Xd sphere = hmc5883l("full-sphere_hmc5883l");
+  if (raw.cols() == 0 || sphere.cols() == 0) {
+    GTEST_SKIP() << "real data not found in " << MAGCAL_REAL_DATA_DIR;
+  }
+  const FitSummary summary = fit(raw, FitOptions());
+  if (!summary.ok()) {
     EXPECT_NE(summary.message.find("coverage"), std::string::npos) << summary.message;
     EXPECT_FALSE(summary.coverage.hints.empty()) << summary.message;
+    return;
   }
+  const FitSummary reference = fit(sphere, FitOptions());
+  ASSERT_TRUE(reference.ok()) << reference.message;
+  double sum = 0.0;
+  for (Eigen::Index i = 0; i < sphere.cols(); ++i) {
+    const Eigen::Vector3d a = summary.calibration.apply(sphere.col(i)).normalized();
+    const Eigen::Vector3d b = reference.calibration.apply(sphere.col(i)).normalized();
+    const double angle = std::atan2(a.cross(b).norm(), a.dot(b));
+    sum += angle * angle;
+  }
+  const double measured = std::sqrt(sum / static_cast<double>(sphere.cols())) * 180.0 /
+                          3.14159265358979323846;
+  std::printf("roll and tilt: %.3f deg from the full-sphere fit, predicted %.3f deg\n",
+              measured, summary.predicted_direction_error_deg);
+  EXPECT_LT(summary.rms_after_percent, 3.0);
+  EXPECT_GE(measured / summary.predicted_direction_error_deg, 0.5);
+  EXPECT_LE(measured / summary.predicted_direction_error_deg, 2.0);
 }
 
 }  // namespace

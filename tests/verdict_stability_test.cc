@@ -4,7 +4,8 @@
 // outliers, within 1.25x of the clean fit's heading error.
 //
 // The measured heading error is the one the calibration adds under the true attitudes
-// of the log (simulate.h): the heading of R C.apply(m) against that of R truth.apply(m),
+// of the log (simulate.h): the heading of R C.apply(m) against that of R truth.apply(m)
+// for the same noisy m (the sensor's own noise is not the calibration's),
 // over the samples that are not outlier bursts.
 #include <gtest/gtest.h>
 
@@ -32,7 +33,7 @@ double heading_error_deg(const Simulation& simulation, const Eigen::Matrix3Xd& r
     ++count;
     const Eigen::Quaterniond& q = simulation.orientations[static_cast<std::size_t>(i)];
     const Eigen::Vector3d a = q * estimate.apply(raw.col(i));
-    const Eigen::Vector3d b = q * simulation.directions.col(i);
+    const Eigen::Vector3d b = q * simulation.truth.apply(raw.col(i));
     double d = std::atan2(-a.y(), a.x()) - std::atan2(-b.y(), b.x());
     d = std::remainder(d, 2.0 * kPi);
     sum += d * d;

@@ -345,6 +345,9 @@ struct FitSummary {
   // Predicted RMS angle of the calibrated field direction in 3-D over the sphere,
   // degrees (what the Cramer-Rao suites compare with the bound).
   double predicted_direction_error_deg = 0.0;
+  // The part of predicted_direction_error_deg that white sensor noise alone explains (the
+  // figure a fit that models white noise only, such as the firmware's, predicts).
+  double predicted_direction_error_noise_deg = 0.0;
   // Which attitudes predicted_heading_error_deg is over.
   enum class HeadingEnvelope {
     kVertical,   // every heading at each tilt the log visited (accelerometer verticals)

@@ -16,11 +16,13 @@ REAL_FITTED = [
     "hmc5843_magcal/mag.txt",
     "counts_ellipsoid_fit_python/mag_out.txt",
     "broad_trial21/21_undisturbed_fast_combined_mag.csv",
+    # Partial coverage, accepted for its predicted heading error (real_data_test checks
+    # it against the same sensor's full-sphere fit).
+    "hmc5883l_sensor_fusion/roll-and-tilt-at-45-90_hmc5883l.csv",
 ]
-# Recordings it refuses (exit 2): single-axis sweeps and partial coverage.
+# Recordings it refuses (exit 2): single-axis sweeps.
 REAL_REFUSED = [
     "hmc5883l_sensor_fusion/pan-along-z-pointing-up_hmc5883l.csv",
-    "hmc5883l_sensor_fusion/roll-and-tilt-at-45-90_hmc5883l.csv",
     "hmc5883l_sensor_fusion/rotate-ccw-around-x-pointing-forward_hmc5883l.csv",
 ]
 

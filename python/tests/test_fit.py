@@ -101,7 +101,7 @@ def test_help_reads_like_the_command_line_help():
     for keyword in ["samples", "model", "loss", "field", "max_heading_error",
                     "min_coverage", "refine"]:
         assert f"\n{keyword} " in doc or f"{keyword}:" in doc, keyword
-    assert "max_heading_error: float = 1.0" in doc  # the default, from FitOptions
+    assert "max_heading_error: float = 2.0" in doc  # the default, from FitOptions
     for name in ["read", "simulate", "Calibration", "Fit", "Samples", "ReadReport"]:
         assert getattr(magcal, name).__doc__, name
 

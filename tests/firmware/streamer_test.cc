@@ -686,7 +686,7 @@ TEST(StreamerCalibrationTest, RunFitsTheTurningDeviceSavesAndSurvivesAReset) {
     // suites find the device within a few percent of the library's error; the lines
     // round b to 0.001 uT and W to 1e-6).
     const double difference = internal::direction_error_deg(host.calibration, device);
-    EXPECT_LT(difference, 0.5 * host.predicted_direction_error_deg) << difference;
+    EXPECT_LT(difference, 0.5 * host.predicted_direction_error_noise_deg) << difference;
     // And the device's is right: within 3 predicted sigmas of the truth.
     EXPECT_LT(internal::direction_error_deg(motion.truth, device),
               3.0 * r.heading_error_deg);
@@ -694,7 +694,7 @@ TEST(StreamerCalibrationTest, RunFitsTheTurningDeviceSavesAndSurvivesAReset) {
         "device vs host fit of the same %lld samples: %.4f deg apart; predicted "
         "%.4f (device) %.4f (host) deg\n",
         static_cast<long long>(logged.cols()), difference, r.heading_error_deg,
-        host.predicted_direction_error_deg);
+        host.predicted_direction_error_noise_deg);
   }
   // A reset: the stored calibration applies, and 'g' reads it back as it was sent.
   CalHarness h(&flash);

@@ -32,8 +32,10 @@ Eigen::Vector3d calibrated_direction(const Eigen::Matrix3d& shape_inverse,
 // The axis a sweep turned about, when the calibrated directions form a band around one
 // (a vehicle turning, tilted a little): every 30-degree sector of azimuth about the axis
 // is visited, and no direction comes within kSweepHoleDeg of the axis on the band's side
-// (a cap or a hemisphere has directions there). The axis is the direction the
-// directions spread least along about their mean, signed towards the band.
+// (a cap or a hemisphere has directions there). A sweep whose field comes close to its
+// axis (inclination 60 deg with +-20 deg of pitch and roll: within 2 deg) is not told
+// from a cap this way; an accelerometer tells its verticals. The axis is the direction
+// the directions spread least along about their mean, signed towards the band.
 constexpr double kSweepHoleDeg = 15.0;
 constexpr int kSweepSectors = 12;
 

@@ -173,7 +173,7 @@ TEST_P(WellPosed, ReachesTheBoundAndPredictsItsError) {
                                        result.summary.calibration, result.bound))
         << scenario.name << " trial " << trial;
     tally.add(result.simulation.truth, result.summary.calibration, result.bound,
-              result.summary.predicted_heading_error_deg);
+              result.summary.predicted_direction_error_deg);
   }
   EXPECT_TRUE(test_support::WithinBound(tally, kBoundFactor)) << scenario.name;
   EXPECT_TRUE(test_support::PredictionMatches(tally, kPredictionFactor)) << scenario.name;
@@ -186,10 +186,20 @@ INSTANTIATE_TEST_SUITE_P(Accuracy, WellPosed,
                                            quantised()),
                          [](const auto& info) { return info.param.name; });
 
-// Data that cannot support a calibration is refused in every trial, with a hint.
+// The coverage rule of a user who asks for one (--min-coverage 50): the default verdict
+// is the predicted heading error over the attitudes of use alone, which accepts the
+// 120-degree cap at this noise (0.94-1.0 deg over every attitude; the fit is stable here,
+// tests/fit_test.cc AcceptsALowNoiseCapItPinsDown) and the flat sweep (a vehicle).
+FitOptions coverage_rule() {
+  FitOptions options;
+  options.min_coverage = 0.5;
+  return options;
+}
+
+// Refused in every trial under the coverage rule, with a hint to rotate.
 void ExpectRefused(const Scenario& scenario, int trials) {
   for (int trial = 0; trial < trials; ++trial) {
-    const TrialResult result = run_trial(scenario, trial, FitOptions());
+    const TrialResult result = run_trial(scenario, trial, coverage_rule());
     EXPECT_FALSE(result.summary.ok())
         << scenario.name << " trial " << trial << " accepted: " << result.summary.message;
     EXPECT_TRUE(result.summary.status == FitStatus::kIllConditioned ||
@@ -201,11 +211,16 @@ void ExpectRefused(const Scenario& scenario, int trials) {
   }
 }
 
-TEST(Accuracy, CapOf120DegreesIsRefused) { ExpectRefused(cap(), kTrials); }
+TEST(Accuracy, CapOf120DegreesIsRefusedUnderACoverageRule) {
+  ExpectRefused(cap(), kTrials);
+}
 
-TEST(Accuracy, FlatSweepIsRefusedButItsEstimateIsStillEfficient) {
-  // Refused (coverage about 32 %), but the estimate that fit() reports for diagnosis is
-  // still the ML one: it reaches the bound, and the prediction matches what it does.
+TEST(Accuracy, FlatSweepIsRefusedUnderACoverageRuleButItsEstimateIsEfficient) {
+  // Refused under a coverage rule (coverage about 32 %), but the estimate is the ML one:
+  // it reaches the bound, and the prediction matches what it does. (By default, at this
+  // inclination of 60 deg and without an accelerometer, the verdict is over every
+  // attitude: 2.0 deg, at the limit; tests/verdict_stability_test.cc accepts the flat
+  // sweep at inclination 40, where its sweep axis is seen.)
   const Scenario scenario = flat();
   ExpectRefused(scenario, kTrials);
   test_support::AccuracyTally tally;
@@ -213,7 +228,7 @@ TEST(Accuracy, FlatSweepIsRefusedButItsEstimateIsStillEfficient) {
     const TrialResult result = run_trial(scenario, trial, FitOptions());
     ASSERT_TRUE(all_finite(result.summary));
     tally.add(result.simulation.truth, result.summary.calibration, result.bound,
-              result.summary.predicted_heading_error_deg);
+              result.summary.predicted_direction_error_deg);
   }
   EXPECT_TRUE(test_support::WithinBound(tally, kBoundFactor));
   EXPECT_TRUE(test_support::PredictionMatches(tally, kPredictionFactor));
@@ -248,7 +263,7 @@ TEST(Accuracy, OutlierBurstsCostLittle) {
     direction_without +=
         std::pow(internal::direction_error_deg(truth, clean.summary.calibration), 2);
     tally.add(truth, dirty.summary.calibration, dirty.bound,
-              dirty.summary.predicted_heading_error_deg);
+              dirty.summary.predicted_direction_error_deg);
   }
   EXPECT_LE(std::sqrt(squared_with), kOutlierFactor * std::sqrt(squared_without));
   EXPECT_LE(std::sqrt(direction_with), kOutlierFactor * std::sqrt(direction_without));

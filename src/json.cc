@@ -29,21 +29,9 @@ constexpr std::size_t kMaxCalibrationBytes = std::size_t{1} << 20;
 // not ours; refusing it bounds the parser's work on hostile files.
 constexpr int kMaxDepth = 16;
 
-// The names fit.cc gives these enums, kept here so that the JSON writer does not
-// depend on the fitting code (the format, not the C++ spelling, is the contract).
-const char* model_name(Model model) {
-  switch (model) {
-    case Model::kSphere:
-      return "sphere";
-    case Model::kDiagonal:
-      return "diagonal";
-    case Model::kSymmetric:
-      return "symmetric";
-    case Model::kAuto:
-      return "auto";
-  }
-  return "unknown";
-}
+// The JSON's model names are FitOptions' (to_string(Model)); its status names are its own
+// (snake case), kept here: the format, not the C++ spelling, is the contract.
+const char* model_name(Model model) { return magcal::to_string(model); }
 
 const char* status_name(FitStatus status) {
   switch (status) {

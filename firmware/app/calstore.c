@@ -92,9 +92,9 @@ static CalstoreStatus read_slot(const CalstoreFlash* flash, uint32_t address,
   }
   if (record->magic != CALSTORE_MAGIC) {
     /* Blank (erased flash reads 0xFF) or a cut that left the magic unwritten. */
-    const uint8_t* bytes = (const uint8_t*)record;
+    const uint8_t* copied = (const uint8_t*)record;
     for (size_t i = 0; i < sizeof *record; ++i) {
-      if (bytes[i] != 0xFFu) return CALSTORE_TORN;
+      if (copied[i] != 0xFFu) return CALSTORE_TORN;
     }
     return CALSTORE_EMPTY;
   }

@@ -251,6 +251,35 @@ bool read_alignment_and_dip(const Json& j, bool version2, Calibration* c,
   return true;
 }
 
+// The fit's predicted errors, the attitudes and inclination they are for, its weighting
+// and its residual's structure (docs/json_format.md).
+void write_uncertainty(const FitSummary& summary, OrderedJson* f) {
+  (*f)["predicted_heading_error_deg"] = number(summary.predicted_heading_error_deg);
+  (*f)["heading_envelope"] = magcal::to_string(summary.heading_envelope);
+  (*f)["predicted_heading_error_visited_deg"] =
+      number(summary.predicted_heading_error_visited_deg);
+  (*f)["predicted_heading_error_sphere_deg"] =
+      number(summary.predicted_heading_error_sphere_deg);
+  (*f)["predicted_heading_error_noise_deg"] =
+      number(summary.predicted_heading_error_noise_deg);
+  (*f)["predicted_direction_error_deg"] = number(summary.predicted_direction_error_deg);
+  (*f)["predicted_direction_error_noise_deg"] =
+      number(summary.predicted_direction_error_noise_deg);
+  (*f)["model_error_deg"] = number(summary.model_error_deg);
+  (*f)["inclination_deg"] = number(summary.inclination_deg);
+  (*f)["inclination_source"] = magcal::to_string(summary.inclination_source);
+  (*f)["static_samples"] = summary.static_samples;
+  (*f)["weighting"] = magcal::to_string(summary.weighting);
+  (*f)["effective_samples"] = number(summary.effective_samples);
+  OrderedJson residual;
+  residual["white_noise_sigma"] = number(summary.white_noise_sigma);
+  residual["structured"] = number(summary.structured_residual);
+  residual["correlation_samples"] = summary.residual_correlation_samples;
+  residual["time_correlated"] = summary.time_correlated_structure;
+  residual["repeatable"] = summary.repeatable_structure;
+  (*f)["residual"] = residual;
+}
+
 }  // namespace
 }  // namespace internal
 
@@ -302,30 +331,7 @@ std::string to_json(const Calibration& calibration, const FitSummary* summary,
     f["saturation"] = summary->saturation;
     f["iterations"] = summary->iterations;
     f["termination"] = summary->termination;
-    f["predicted_heading_error_deg"] = number(summary->predicted_heading_error_deg);
-    f["heading_envelope"] = to_string(summary->heading_envelope);
-    f["predicted_heading_error_visited_deg"] =
-        number(summary->predicted_heading_error_visited_deg);
-    f["predicted_heading_error_sphere_deg"] =
-        number(summary->predicted_heading_error_sphere_deg);
-    f["predicted_heading_error_noise_deg"] =
-        number(summary->predicted_heading_error_noise_deg);
-    f["predicted_direction_error_deg"] = number(summary->predicted_direction_error_deg);
-    f["predicted_direction_error_noise_deg"] =
-        number(summary->predicted_direction_error_noise_deg);
-    f["model_error_deg"] = number(summary->model_error_deg);
-    f["inclination_deg"] = number(summary->inclination_deg);
-    f["inclination_source"] = to_string(summary->inclination_source);
-    f["static_samples"] = summary->static_samples;
-    f["weighting"] = to_string(summary->weighting);
-    f["effective_samples"] = number(summary->effective_samples);
-    Json residual;
-    residual["white_noise_sigma"] = number(summary->white_noise_sigma);
-    residual["structured"] = number(summary->structured_residual);
-    residual["correlation_samples"] = summary->residual_correlation_samples;
-    residual["time_correlated"] = summary->time_correlated_structure;
-    residual["repeatable"] = summary->repeatable_structure;
-    f["residual"] = residual;
+    internal::write_uncertainty(*summary, &f);
     Json coverage;
     coverage["fraction"] = number(summary->coverage.fraction);
     coverage["cells"] = summary->coverage.cells;

@@ -8,6 +8,8 @@
 #include <cassert>
 #include <cmath>
 #include <limits>
+#include <system_error>
+#include <thread>
 
 namespace magcal::internal {
 namespace {
@@ -15,6 +17,9 @@ namespace {
 // Newton on the Lagrange multiplier converges quadratically from its safe side; 60 steps
 // is far more than the ~5 it takes, and bounds the work on pathological input.
 constexpr int kMaxNewtonSteps = 60;
+// Samples from which project_all() splits the work: a thread costs tens of microseconds,
+// 50000 projections a few milliseconds.
+constexpr Eigen::Index kParallelProjection = 50000;
 }  // namespace
 
 EllipsoidProjector::EllipsoidProjector(const Ellipsoid& ellipsoid)
@@ -28,7 +33,8 @@ EllipsoidProjector::EllipsoidProjector(const Ellipsoid& ellipsoid)
            semi_axes_.minCoeff() > 1e-12 * semi_axes_.maxCoeff();
 }
 
-ClosestPoint EllipsoidProjector::project(const Eigen::Vector3d& raw) const {
+ClosestPoint EllipsoidProjector::project(const Eigen::Vector3d& raw,
+                                         double* multiplier) const {
   // Principal coordinates y; the closest point z_k = a_k^2 y_k / (a_k^2 + t) where t
   // solves f(t) = sum (a_k y_k / (a_k^2 + t))^2 - 1 = 0 on t > -min a_k^2. f is convex
   // and decreasing there. Samples lie near the surface, so t = 0 is close to the root:
@@ -45,6 +51,9 @@ ClosestPoint EllipsoidProjector::project(const Eigen::Vector3d& raw) const {
   for (int k = 0; k < 3; ++k) lo = std::max(lo, std::abs(p[k]) - a2[k]);
   double hi = std::numeric_limits<double>::infinity();
   double t = std::max(0.0, lo);
+  if (multiplier != nullptr && std::isfinite(*multiplier) && *multiplier > lo) {
+    t = *multiplier;
+  }
   for (int step = 0; step < kMaxNewtonSteps; ++step) {
     double f = -1.0, slope = 0.0;
     for (int k = 0; k < 3; ++k) {
@@ -70,6 +79,7 @@ ClosestPoint EllipsoidProjector::project(const Eigen::Vector3d& raw) const {
     // the scale leaves an error near 1e-16 of it: round-off.
     if (change <= 1e-8 * (std::abs(t) + a2_max)) break;
   }
+  if (multiplier != nullptr) *multiplier = t;
   Eigen::Vector3d u_principal(p[0] / (a2[0] + t), p[1] / (a2[1] + t), p[2] / (a2[2] + t));
   const double u_norm = u_principal.norm();
   if (u_norm > 0.0 && std::isfinite(u_norm)) {
@@ -139,16 +149,32 @@ void distance_jacobian(Model model, const ClosestPoint& point, double* row) {
 
 bool project_all(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                  const Ellipsoid& ellipsoid, Eigen::VectorXd* distances,
-                 Eigen::Matrix3Xd* directions) {
+                 Eigen::Matrix3Xd* directions, int threads) {
   const EllipsoidProjector projector(ellipsoid);
   if (!projector.valid()) return false;
   if (distances != nullptr) distances->resize(raw.cols());
   if (directions != nullptr) directions->resize(3, raw.cols());
-  for (Eigen::Index i = 0; i < raw.cols(); ++i) {
-    const ClosestPoint point = projector.project(raw.col(i));
-    if (distances != nullptr) (*distances)(i) = point.signed_distance;
-    if (directions != nullptr) directions->col(i) = point.direction;
+  auto project_range = [&](Eigen::Index begin, Eigen::Index end) {
+    for (Eigen::Index i = begin; i < end; ++i) {
+      const ClosestPoint point = projector.project(raw.col(i));
+      if (distances != nullptr) (*distances)(i) = point.signed_distance;
+      if (directions != nullptr) directions->col(i) = point.direction;
+    }
+  };
+  const Eigen::Index n = raw.cols();
+  if (threads < 2 || n < kParallelProjection) {
+    project_range(0, n);
+    return true;
   }
+  std::thread second;
+  try {
+    second = std::thread(project_range, n / 2, n);
+  } catch (const std::system_error&) {
+    project_range(0, n);  // no thread to be had: all on this one
+    return true;
+  }
+  project_range(0, n / 2);
+  second.join();
   return true;
 }
 

@@ -49,7 +49,10 @@ class EllipsoidProjector {
   explicit EllipsoidProjector(const Ellipsoid& ellipsoid);
   // False when the shape is not positive definite or not finite.
   bool valid() const { return valid_; }
-  ClosestPoint project(const Eigen::Vector3d& raw) const;
+  // With `multiplier` non-null, the solver starts from *multiplier when it is finite (the
+  // value a previous projection of the same sample onto a nearby ellipsoid left there:
+  // Newton then needs a step or two instead of four) and leaves its solution there.
+  ClosestPoint project(const Eigen::Vector3d& raw, double* multiplier = nullptr) const;
 
  private:
   Eigen::Vector3d centre_;
@@ -59,10 +62,11 @@ class EllipsoidProjector {
 };
 
 // Signed distances (N) and closest-point directions u* (3 x N) of every sample; either
-// output may be null. False when the ellipsoid is invalid.
+// output may be null. False when the ellipsoid is invalid. With threads > 1 a large N is
+// split between that many threads (at most 2; the same result, sample by sample).
 bool project_all(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                  const Ellipsoid& ellipsoid, Eigen::VectorXd* distances,
-                 Eigen::Matrix3Xd* directions);
+                 Eigen::Matrix3Xd* directions, int threads = 1);
 
 // The number of parameters phi of a model: 4, 6 or 9 (kAuto counts as symmetric).
 constexpr int parameter_count(Model model) {

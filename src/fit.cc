@@ -86,14 +86,9 @@ void build_calibration(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
 }
 
 // The heading figures that white noise alone predicts for a fit.
-internal::HeadingErrorPrediction noise_heading(const internal::ModelFit& fit,
-                                               const internal::HeadingSetup& setup) {
-  internal::HeadingErrorInputs noise;
-  noise.ellipsoid = fit.ellipsoid;
-  noise.covariance = fit.structure.white_covariance;
-  noise.directions = &fit.directions;
-  noise.context = setup.context();
-  return internal::predict_heading_error(noise);
+internal::HeadingErrorPrediction noise_heading(const internal::ModelFit& fit) {
+  return internal::predict_heading_error(fit.heading_forms,
+                                         fit.structure.white_covariance);
 }
 
 // sqrt(max(0, a^2 - b^2)): what a figure adds to its white-noise part.
@@ -120,7 +115,7 @@ bool assess_uncertainty(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   summary->predicted_heading_error_sphere_deg = chosen.heading.sphere_deg;
   summary->predicted_direction_error_deg = chosen.predicted_direction_error_deg;
   summary->predicted_direction_error_noise_deg = chosen.predicted_noise_direction_deg;
-  const internal::HeadingErrorPrediction chosen_noise = noise_heading(chosen, setup);
+  const internal::HeadingErrorPrediction chosen_noise = noise_heading(chosen);
   summary->predicted_heading_error_noise_deg = chosen_noise.use_deg;
   const internal::ResidualStructure& structure = chosen.structure;
   summary->white_noise_sigma = structure.white_sigma;
@@ -139,8 +134,7 @@ bool assess_uncertainty(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
       1.0 / (std::sqrt(2.0) *
              std::max(0.05, std::cos(setup.inclination_deg() * kRadiansPerDegree)));
   const double model_heading = to_heading * summary->model_error_deg;
-  const internal::HeadingErrorPrediction reference_noise =
-      noise_heading(*reference, setup);
+  const internal::HeadingErrorPrediction reference_noise = noise_heading(*reference);
   const auto rebuilt = [&](double own_noise, double reference_figure,
                            double reference_noise_figure, double model) {
     const double structured = beyond(reference_figure, reference_noise_figure);
@@ -163,9 +157,12 @@ bool assess_uncertainty(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
 
 // A failure of a stage before the verdict, led by what the raw coverage says when it
 // finds a weak rotation axis: a log turned about one axis only fails for that reason,
-// whatever stage notices it first.
+// whatever stage notices it first. The raw coverage is computed here, on failure only.
 FitSummary diagnosed_failure(FitSummary summary, FitStatus status,
-                             const std::string& message, const Coverage& raw_coverage) {
+                             const std::string& message,
+                             const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                             const FitOptions& options) {
+  const Coverage raw_coverage = compute_raw_coverage(raw, options.coverage);
   if (raw_coverage.hints.empty() || raw_coverage.weak_axes.empty()) {
     return failure(std::move(summary), status, message);
   }
@@ -175,16 +172,26 @@ FitSummary diagnosed_failure(FitSummary summary, FitStatus status,
                               raw_coverage.hints.front().c_str(), message.c_str()));
 }
 
-// The weight of each sample (direction balance, or 1) from the directions of the start,
-// and their coverage (for the heading setup's sweep axis).
-Eigen::VectorXd sample_weights(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
-                               const internal::Ellipsoid& start,
-                               const FitOptions& options, Coverage* start_coverage) {
+// What one projection of the samples onto the start gives: each sample's weight
+// (direction balance, or 1) from its direction, the directions' weak axes (for the
+// heading setup's sweep axis) and the distances (for the loss scale).
+struct StartProjection {
+  Eigen::VectorXd weights;
+  Coverage coverage;  // weak axes only: no cell counts
+  Eigen::VectorXd distances;
+};
+
+StartProjection project_start(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                              const internal::Ellipsoid& start,
+                              const FitOptions& options) {
+  StartProjection out;
   Eigen::Matrix3Xd directions;
-  internal::project_all(raw, start, nullptr, &directions);
-  *start_coverage = compute_coverage(directions, options.coverage);
-  if (options.weighting == Weighting::kTime) return Eigen::VectorXd::Ones(raw.cols());
-  return internal::direction_balance_weights(directions, options.balance);
+  internal::project_all(raw, start, &out.distances, &directions, options.num_threads);
+  find_weak_axes(directions, options.coverage, &out.coverage);
+  out.weights = options.weighting == Weighting::kTime
+                    ? Eigen::VectorXd::Ones(raw.cols())
+                    : internal::direction_balance_weights(directions, options.balance);
+  return out;
 }
 
 // (sum w)^2 / sum w^2: how many equally weighted samples the weights are worth.
@@ -211,9 +218,6 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
     return failure(std::move(summary), degenerate, message);
   }
   raw_spread(raw, &summary);
-  // The coverage and rotation-axis diagnosis before any fit, for the failures below.
-  const Coverage raw_coverage = compute_raw_coverage(raw, options.coverage);
-
   // Algebraic start: the symmetric quadric also serves the simpler models (they are
   // projected onto it), unless the user asked for one of them explicitly.
   const Model start_model =
@@ -221,23 +225,21 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   const internal::AlgebraicFit start =
       internal::algebraic_start(raw, start_model, options);
   if (start.status != FitStatus::kOk) {
-    return diagnosed_failure(std::move(summary), start.status, start.message,
-                             raw_coverage);
+    return diagnosed_failure(std::move(summary), start.status, start.message, raw,
+                             options);
   }
 
   // Weights, the attitudes of use, and the loss scale: given, or estimated from the
   // orthogonal distances to the algebraic fit (and re-estimated after the robust fit,
   // fit_candidates()).
-  Coverage start_coverage;
-  const Eigen::VectorXd weights = sample_weights(raw, start, options, &start_coverage);
+  const StartProjection projection = project_start(raw, start, options);
+  const Eigen::VectorXd& weights = projection.weights;
   summary.effective_samples = effective_samples(weights);
-  const internal::HeadingSetup setup(raw, start, start_coverage, inertial, options);
+  const internal::HeadingSetup setup(raw, start, projection.coverage, inertial, options);
   double loss_scale = options.loss_scale;
   const bool estimate_scale = options.loss != Loss::kNone && !(loss_scale > 0.0);
   if (estimate_scale) {
-    Eigen::VectorXd distances;
-    internal::project_all(raw, start, &distances, nullptr);
-    loss_scale = internal::loss_scale_from(distances, start, options.robust);
+    loss_scale = internal::loss_scale_from(projection.distances, start, options.robust);
   }
 
   internal::Candidates candidates =
@@ -247,8 +249,8 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
       internal::choose_model(options, setup.context(), &candidates.fits);
   if (choice.chosen == nullptr) {
     const internal::ModelFit& first = candidates.fits.front();
-    return diagnosed_failure(std::move(summary), first.status, first.message,
-                             raw_coverage);
+    return diagnosed_failure(std::move(summary), first.status, first.message, raw,
+                             options);
   }
   internal::ModelFit& chosen = *choice.chosen;
   describe_choice(choice, options, &summary);

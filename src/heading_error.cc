@@ -26,29 +26,8 @@ constexpr Eigen::Index kMaxTilts = 256;
 // usable heading: left out of the averages.
 constexpr double kMinHorizontalFraction = 0.05;
 
-// Direction-error covariance at calibrated directions, for one fit.
-class DirectionErrorModel {
- public:
-  explicit DirectionErrorModel(const HeadingErrorInputs& inputs)
-      : shape_inverse_(inputs.ellipsoid.shape.inverse()), covariance_(inputs.covariance) {}
-
-  Eigen::Matrix3d at(const Eigen::Vector3d& u) const {
-    return direction_error_covariance(shape_inverse_, covariance_, u);
-  }
-
- private:
-  Eigen::Matrix3d shape_inverse_;
-  Matrix9d covariance_;
-};
-
-// E[heading^2] with the vertical's rotation about u unknown, at inclination `dip`.
-double averaged_heading_variance(const Eigen::Matrix3d& c, double dip) {
-  const double cos_dip = std::max(kMinHorizontalFraction, std::cos(dip));
-  return c.trace() / (2.0 * cos_dip * cos_dip);
-}
-
-double rms_deg(double sum, double count) {
-  return count > 0.0 ? std::sqrt(sum / count) * kDegreesPerRadian : 0.0;
+double cos_inclination(double dip) {
+  return std::max(kMinHorizontalFraction, std::cos(dip));
 }
 
 bool usable(const Eigen::Vector3d& v) {
@@ -56,11 +35,77 @@ bool usable(const Eigen::Vector3d& v) {
   return n > 0.0 && std::isfinite(n);
 }
 
+// v = G(u)^T k for a unit k perpendicular to u: the heading error at u along k is v .
+// dtheta, and G^T = J^T M^-1 P_u with J = [I | S(u)], P_u k = k.
+Vector9d sensitivity(const Eigen::Matrix3d& shape_inverse, const Eigen::Vector3d& u,
+                     const Eigen::Vector3d& k) {
+  const Eigen::Vector3d w = shape_inverse * k;
+  Vector9d v;
+  v.head<3>() = w;
+  v.tail<6>() = shape_jacobian(u).transpose() * w;
+  return v;
+}
+
+// Mean of weight_i v_i v_i^T over the added rows (and rows added with weight 0), as
+// matrix products over chunks: a rank update per row is several times slower.
+class FormSum {
+ public:
+  explicit FormSum(const Eigen::Matrix3d& shape_inverse)
+      : shape_inverse_(shape_inverse) {}
+
+  // The heading term at u with vertical `up`: (k . e)^2 / cos^2(dip)
+  // (heading_variance()).
+  void add_heading(const Eigen::Vector3d& u, const Eigen::Vector3d& up) {
+    count_ += 1.0;
+    const Eigen::Vector3d across = up.cross(u);
+    const double horizontal = across.norm();
+    if (!(horizontal > kMinHorizontalFraction)) return;
+    push(sensitivity(shape_inverse_, u, across / horizontal) / horizontal);
+  }
+
+  // The averaged term |e|^2 / (2 cos^2 inclination) at u, vertical unknown: the two
+  // directions perpendicular to u.
+  void add_averaged(const Eigen::Vector3d& u, double scale) {
+    count_ += 1.0;
+    Eigen::Index axis = 0;
+    u.cwiseAbs().minCoeff(&axis);
+    const Eigen::Vector3d a = u.cross(Eigen::Vector3d::Unit(axis)).normalized();
+    const Eigen::Vector3d b = u.cross(a);
+    push(scale * sensitivity(shape_inverse_, u, a));
+    push(scale * sensitivity(shape_inverse_, u, b));
+  }
+
+  double count() const { return count_; }
+
+  Matrix9d mean() {
+    flush();
+    return count_ > 0.0 ? Matrix9d(sum_ / count_) : Matrix9d::Zero();
+  }
+
+ private:
+  static constexpr int kChunk = 256;
+
+  void push(const Vector9d& v) {
+    rows_.col(filled_) = v;
+    if (++filled_ == kChunk) flush();
+  }
+  void flush() {
+    sum_.noalias() += rows_.leftCols(filled_) * rows_.leftCols(filled_).transpose();
+    filled_ = 0;
+  }
+
+  Eigen::Matrix3d shape_inverse_;
+  Matrix9d sum_ = Matrix9d::Zero();
+  Eigen::Matrix<double, 9, kChunk> rows_;
+  int filled_ = 0;
+  double count_ = 0.0;
+};
+
 }  // namespace
 
 Eigen::Matrix3d direction_error_covariance(const Eigen::Matrix3d& shape_inverse,
-                                          const Matrix9d& covariance,
-                                          const Eigen::Vector3d& u) {
+                                           const Matrix9d& covariance,
+                                           const Eigen::Vector3d& u) {
   Eigen::Matrix<double, 3, 9> jacobian;
   jacobian.leftCols<3>().setIdentity();
   jacobian.rightCols<6>() = shape_jacobian(u);
@@ -78,70 +123,95 @@ double heading_variance(const Eigen::Vector3d& u, const Eigen::Vector3d& up,
   return k.dot(c * k) / (horizontal * horizontal);
 }
 
-HeadingErrorPrediction predict_heading_error(const HeadingErrorInputs& inputs) {
-  const DirectionErrorModel model(inputs);
-  const Eigen::Matrix3Xd& directions = *inputs.directions;
+HeadingErrorForms heading_error_forms(const Ellipsoid& ellipsoid,
+                                      const Eigen::Matrix3Xd& directions,
+                                      const HeadingContext& context) {
+  const Eigen::Matrix3d shape_inverse = ellipsoid.shape.inverse();
   const Eigen::Index n = directions.cols();
-  HeadingErrorPrediction out;
+  const double cos_dip = cos_inclination(context.inclination_rad);
+  // sqrt(1 / (2 cos^2)) on each of the two rows of an averaged term.
+  const double averaged = 1.0 / (std::sqrt(2.0) * cos_dip);
+  HeadingErrorForms forms;
 
-  // Whole sphere, vertical unknown.
+  // Whole sphere, vertical unknown: the direction error's form (the mean of G^T G, that
+  // of direction_error_quadratic_form()) over 2 cos^2 inclination.
   {
-    const Eigen::Matrix3Xd sphere = fibonacci_sphere(kSphereAverageDirections);
-    double sum = 0.0;
-    for (Eigen::Index i = 0; i < sphere.cols(); ++i) {
-      sum += averaged_heading_variance(model.at(sphere.col(i)), inputs.context.inclination_rad);
-    }
-    out.sphere_deg = rms_deg(sum, static_cast<double>(sphere.cols()));
+    static const Eigen::Matrix3Xd kSphere = fibonacci_sphere(kSphereAverageDirections);
+    FormSum sum(shape_inverse);
+    for (Eigen::Index i = 0; i < kSphere.cols(); ++i)
+      sum.add_averaged(kSphere.col(i), 1.0);
+    forms.direction = sum.mean();
   }
+  forms.sphere = forms.direction / (2.0 * cos_dip * cos_dip);
 
   // Each sample's vertical: its own where known, else the sweep axis, else none.
-  auto vertical_of = [&inputs](Eigen::Index i) -> std::optional<Eigen::Vector3d> {
-    if (inputs.context.verticals != nullptr && usable(inputs.context.verticals->col(i))) {
-      return inputs.context.verticals->col(i).normalized();
+  auto vertical_of = [&context](Eigen::Index i) -> std::optional<Eigen::Vector3d> {
+    if (context.verticals != nullptr && usable(context.verticals->col(i))) {
+      return context.verticals->col(i).normalized();
     }
-    return inputs.context.sweep_axis;
+    return context.sweep_axis;
   };
 
   // The visited directions.
   {
+    FormSum sum(shape_inverse);
     const Eigen::Index stride = std::max<Eigen::Index>(1, n / kMaxAveragedSamples);
-    double sum = 0.0, count = 0.0;
     for (Eigen::Index i = 0; i < n; i += stride) {
       if (!usable(directions.col(i))) continue;
       const Eigen::Vector3d u = directions.col(i).normalized();
-      const Eigen::Matrix3d c = model.at(u);
       const std::optional<Eigen::Vector3d> up = vertical_of(i);
-      sum += up ? heading_variance(u, *up, c)
-                : averaged_heading_variance(c, inputs.context.inclination_rad);
-      count += 1.0;
+      if (up) {
+        sum.add_heading(u, *up);
+      } else {
+        sum.add_averaged(u, averaged);
+      }
     }
-    out.visited_deg = rms_deg(sum, count);
+    forms.visited = sum.mean();
   }
 
   // The attitudes of use: every heading at each visited tilt, where the vertical is
   // known.
+  FormSum sum(shape_inverse);
   const Eigen::Index tilt_stride = std::max<Eigen::Index>(1, n / kMaxTilts);
-  double sum = 0.0, count = 0.0;
   for (Eigen::Index i = 0; i < n; i += tilt_stride) {
     const std::optional<Eigen::Vector3d> up = vertical_of(i);
     if (!up || !usable(directions.col(i))) continue;
     const Eigen::Vector3d u = directions.col(i).normalized();
     for (int h = 0; h < kHeadingsPerTilt; ++h) {
       const double heading = 2.0 * kPi * h / kHeadingsPerTilt;
-      const Eigen::Vector3d turned = Eigen::AngleAxisd(heading, *up) * u;
-      sum += heading_variance(turned, *up, model.at(turned));
-      count += 1.0;
+      sum.add_heading(Eigen::AngleAxisd(heading, *up) * u, *up);
     }
   }
-  if (count > 0.0) {
-    out.envelope =
-        inputs.context.verticals != nullptr ? UseEnvelope::kVertical : UseEnvelope::kSweepAxis;
-    out.use_deg = rms_deg(sum, count);
+  if (sum.count() > 0.0) {
+    forms.envelope =
+        context.verticals != nullptr ? UseEnvelope::kVertical : UseEnvelope::kSweepAxis;
+    forms.use = sum.mean();
   } else {
-    out.envelope = UseEnvelope::kSphere;
-    out.use_deg = out.sphere_deg;
+    forms.envelope = UseEnvelope::kSphere;
+    forms.use = forms.sphere;
   }
+  return forms;
+}
+
+double figure_deg(const Matrix9d& form, const Matrix9d& covariance) {
+  return std::sqrt(std::max(0.0, form.cwiseProduct(covariance).sum())) *
+         kDegreesPerRadian;
+}
+
+HeadingErrorPrediction predict_heading_error(const HeadingErrorForms& forms,
+                                             const Matrix9d& covariance) {
+  HeadingErrorPrediction out;
+  out.envelope = forms.envelope;
+  out.use_deg = figure_deg(forms.use, covariance);
+  out.visited_deg = figure_deg(forms.visited, covariance);
+  out.sphere_deg = figure_deg(forms.sphere, covariance);
   return out;
+}
+
+HeadingErrorPrediction predict_heading_error(const HeadingErrorInputs& inputs) {
+  return predict_heading_error(
+      heading_error_forms(inputs.ellipsoid, *inputs.directions, inputs.context),
+      inputs.covariance);
 }
 
 }  // namespace magcal::internal

@@ -58,16 +58,41 @@ struct HeadingErrorPrediction {
   double sphere_deg = 0.0;   // over the whole sphere
 };
 
-// Precondition: inputs.directions is non-null; verticals, when given, has as many
-// columns.
+// Each figure is linear in the covariance: its square (rad^2) is trace(Q Sigma) for a
+// 9 x 9 form Q that depends only on the fit's ellipsoid, its directions and the context.
+// The forms are built once per fit and serve every covariance (white noise, with
+// structure), and the form of the 3-D direction error over the sphere
+// (direction_error_quadratic_form(), uncertainty.h) comes with them.
+struct HeadingErrorForms {
+  UseEnvelope envelope = UseEnvelope::kSphere;
+  Matrix9d use = Matrix9d::Zero();
+  Matrix9d visited = Matrix9d::Zero();
+  Matrix9d sphere = Matrix9d::Zero();
+  Matrix9d direction = Matrix9d::Zero();
+};
+
+// Precondition: directions has the samples' calibrated directions (zero columns are
+// skipped); context.verticals, when given, has as many columns.
+HeadingErrorForms heading_error_forms(const Ellipsoid& ellipsoid,
+                                      const Eigen::Matrix3Xd& directions,
+                                      const HeadingContext& context);
+
+HeadingErrorPrediction predict_heading_error(const HeadingErrorForms& forms,
+                                             const Matrix9d& covariance);
+
+// heading_error_forms() then the prediction for inputs.covariance. Precondition:
+// inputs.directions is non-null; verticals, when given, has as many columns.
 HeadingErrorPrediction predict_heading_error(const HeadingErrorInputs& inputs);
+
+// sqrt(max(0, trace(form covariance))) in degrees: a figure from its form.
+double figure_deg(const Matrix9d& form, const Matrix9d& covariance);
 
 // Covariance (3 x 3, rad^2, calibrated frame) of the calibrated direction at unit
 // direction u for a theta covariance: G Sigma G' with G = -P_u M^-1 [I | S(u)]
 // (docs/bound.md).
 Eigen::Matrix3d direction_error_covariance(const Eigen::Matrix3d& shape_inverse,
-                                          const Matrix9d& covariance,
-                                          const Eigen::Vector3d& u);
+                                           const Matrix9d& covariance,
+                                           const Eigen::Vector3d& u);
 
 // Heading-error variance (rad^2) at calibrated direction u with vertical `up` (unit), for
 // direction-error covariance `c` (rad^2); 0 when u is vertical (no heading there).

@@ -79,7 +79,8 @@ ModelFit fit_model(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
       }
       result.ellipsoid = result.refined.ellipsoid;
     }
-    if (!project_all(raw, result.ellipsoid, &result.distances, &result.directions)) {
+    if (!project_all(raw, result.ellipsoid, &result.distances, &result.directions,
+                     options.num_threads)) {
       result.status = FitStatus::kNotEllipsoid;
       result.message = "the fitted shape is not a valid ellipsoid";
       return result;
@@ -103,7 +104,8 @@ ModelFit fit_model(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, Model model,
   } else {
     cost = 0.5 * result.distances.cwiseAbs2().dot(result.weights);
   }
-  const double total = std::max(1.0, options.refine ? refined_weight : result.weights.sum());
+  const double total =
+      std::max(1.0, options.refine ? refined_weight : result.weights.sum());
   const int parameters = parameter_count(model);
   result.bic = total * std::log(std::max(2.0 * cost / total, 1e-300)) +
                parameters * std::log(total);
@@ -133,17 +135,13 @@ void assess(const FitOptions& options, const HeadingContext& context, ModelFit* 
   if (fit->conditioned) {
     fit->theta_covariance =
         fit->structure.time_covariance + fit->structure.absorbed_covariance;
-    HeadingErrorInputs inputs;
-    inputs.ellipsoid = fit->ellipsoid;
-    inputs.covariance = fit->theta_covariance;
-    inputs.directions = &fit->directions;
-    inputs.context = context;
-    fit->heading = predict_heading_error(inputs);
+    fit->heading_forms = heading_error_forms(fit->ellipsoid, fit->directions, context);
+    fit->heading = predict_heading_error(fit->heading_forms, fit->theta_covariance);
     fit->predicted_heading_error_deg = fit->heading.use_deg;
-    fit->predicted_direction_error_deg = predicted_direction_error_deg(
-        fit->ellipsoid.centre, fit->ellipsoid.shape, fit->theta_covariance);
-    fit->predicted_noise_direction_deg = predicted_direction_error_deg(
-        fit->ellipsoid.centre, fit->ellipsoid.shape, fit->structure.white_covariance);
+    fit->predicted_direction_error_deg =
+        figure_deg(fit->heading_forms.direction, fit->theta_covariance);
+    fit->predicted_noise_direction_deg =
+        figure_deg(fit->heading_forms.direction, fit->structure.white_covariance);
   }
   if (!std::isfinite(fit->predicted_heading_error_deg) ||
       !std::isfinite(fit->predicted_direction_error_deg) ||

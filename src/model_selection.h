@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "ellipsoid.h"
-#include "magcal/fit.h"
 #include "heading_error.h"
+#include "magcal/fit.h"
 #include "refine.h"
 #include "residual_structure.h"
 
@@ -40,6 +40,7 @@ struct ModelFit {
   ResidualStructure structure;
   // Covariance of theta: white noise, time-correlated and absorbed repeatable structure.
   Matrix9d theta_covariance = Matrix9d::Zero();
+  HeadingErrorForms heading_forms;  // the heading figures' forms (assess())
   HeadingErrorPrediction heading;
   // Heading error over the attitudes of use (heading.use_deg), 3-D direction error over
   // the sphere, and the latter from white noise alone (for the model error's Hausman
@@ -78,8 +79,8 @@ struct Candidates {
 
 // Fits the requested model (symmetric for kAuto) from `start` with `loss_scale`. When
 // the scale was estimated (estimate_scale) and the fit re-estimates it more than
-// robust.rescale_tolerance away, refits once with the new scale. With kAuto, then fits the
-// sphere and diagonal models from the symmetric fit.
+// robust.rescale_tolerance away, refits once with the new scale. With kAuto, then fits
+// the sphere and diagonal models from the symmetric fit.
 Candidates fit_candidates(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                           const Ellipsoid& start, const FitOptions& options,
                           double loss_scale, bool estimate_scale,

@@ -21,6 +21,8 @@ namespace {
 // per-block bookkeeping is negligible (10^6 samples = 1000 blocks), small enough that
 // the two evaluation threads get many blocks each.
 constexpr Eigen::Index kChunk = 1024;
+// Rows per matrix product of J^T J within a block (9 x 128 doubles on the stack).
+constexpr int kRowChunk = 128;
 // Ceres tolerances (the function tolerance is in RefineOptions). The ML estimate must be
 // converged to well under its standard deviation: near the optimum the cost excess is 0.5
 // delta^T H delta with H = J^T J, and the cost is about 0.5 N sigma^2, so a relative cost
@@ -64,7 +66,9 @@ class ProjectionCost final : public ceres::CostFunction {
         end_(end),
         model_(model),
         loss_(loss),
-        weights_(weights) {
+        weights_(weights),
+        multipliers_(static_cast<std::size_t>(end - begin),
+                     std::numeric_limits<double>::quiet_NaN()) {
     set_num_residuals(parameter_count(model) + 1);
     mutable_parameter_block_sizes()->push_back(parameter_count(model));
   }
@@ -79,11 +83,20 @@ class ProjectionCost final : public ceres::CostFunction {
     Eigen::Matrix<double, 9, 9> jtj = Eigen::Matrix<double, 9, 9>::Zero();
     Eigen::Matrix<double, 9, 1> jtr = Eigen::Matrix<double, 9, 1>::Zero();
     Eigen::Matrix<double, 9, 1> row = Eigen::Matrix<double, 9, 1>::Zero();
+    // J^T J as matrix products over chunks of rows: a rank update per sample is several
+    // times slower.
+    Eigen::Matrix<double, 9, kRowChunk> rows;
+    int filled = 0;
+    auto flush = [&] {
+      jtj.noalias() += rows.leftCols(filled) * rows.leftCols(filled).transpose();
+      filled = 0;
+    };
     double rtr = 0.0;
     for (Eigen::Index i = begin_; i < end_; ++i) {
       const double weight = weights_ != nullptr ? (*weights_)(i) : 1.0;
       if (!(weight > 0.0)) continue;
-      const ClosestPoint point = projector.project((*raw_).col(i));
+      const ClosestPoint point = projector.project(
+          (*raw_).col(i), &multipliers_[static_cast<std::size_t>(i - begin_)]);
       double r, scale;
       robustify(loss_, point.signed_distance, &r, &scale);
       if (weight != 1.0) {
@@ -96,10 +109,12 @@ class ProjectionCost final : public ceres::CostFunction {
       if (want_jacobian) {
         distance_jacobian(model_, point, row.data());
         row.head(p) *= scale;
-        jtj.selfadjointView<Eigen::Lower>().rankUpdate(row);
+        rows.col(filled) = row;
+        if (++filled == kRowChunk) flush();
         jtr += r * row;
       }
     }
+    if (want_jacobian) flush();
     if (!std::isfinite(rtr)) return false;
     Eigen::Map<Eigen::VectorXd> out(residuals, p + 1);
     out.setZero();
@@ -107,8 +122,7 @@ class ProjectionCost final : public ceres::CostFunction {
       out(p) = std::sqrt(rtr);
       return true;
     }
-    const Eigen::MatrixXd normal =
-        jtj.topLeftCorner(p, p).selfadjointView<Eigen::Lower>();
+    const Eigen::MatrixXd normal = jtj.topLeftCorner(p, p);
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(normal);
     const Eigen::VectorXd values = eigen.eigenvalues().cwiseMax(0.0);
     // Directions with no information in this chunk carry no gradient either (J^T r lies
@@ -136,6 +150,9 @@ class ProjectionCost final : public ceres::CostFunction {
   Model model_;
   const ceres::LossFunction* loss_;
   const Eigen::VectorXd* weights_;
+  // Each sample's Lagrange multiplier from the last evaluation, the next one's start (NaN
+  // before the first). Ceres evaluates one block on one thread at a time.
+  mutable std::vector<double> multipliers_;
 };
 
 // Reference form: residual m - (b + M u) with u on the unit sphere.

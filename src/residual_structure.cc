@@ -24,6 +24,8 @@ constexpr double kSecondDifferenceVariance = 6.0;
 // n. Second differences are correlated over 3 samples; counting them as n / 2 independent
 // values makes the test conservative.
 constexpr double kMadRelativeError = 1.16;
+// Samples per matrix product of the information sums (3 x 9 x 256 doubles on the stack).
+constexpr int kInformationChunk = 256;
 
 // The 5 real degree-2 harmonics u'B_k u, normalised to unit mean square over the sphere:
 // B_k traceless symmetric and orthogonal, with E_u[(u'Bu)^2] = 2 tr(B^2) / 15 = 1.
@@ -189,13 +191,24 @@ ResidualStructure analyse_residuals(const FittedSamples& fit,
   const int k = parameter_count(fit.model);
 
   // One pass: the weighted information, its squared-weight twin, the block scores and the
-  // inliers' residual sum of squares.
+  // inliers' residual sum of squares. The information sums run as matrix products over
+  // chunks of rows (g_i, scaled by w_i and w_i^2): one rank update per sample is several
+  // times slower, and a whole 9 x N matrix would cost 72 B per sample.
   Matrix9d information = Matrix9d::Zero(), information_squared = Matrix9d::Zero();
   Matrix9d block_scores = Matrix9d::Zero();
   Vector9d block = Vector9d::Zero();
   Eigen::VectorXd relative(n);
   double sum_squares = 0.0, inliers = 0.0;
   int current_block = 0;
+  Eigen::Matrix<double, 9, kInformationChunk> rows, weighted, squared;
+  int filled = 0;
+  auto flush = [&] {
+    information.noalias() +=
+        weighted.leftCols(filled) * rows.leftCols(filled).transpose();
+    information_squared.noalias() +=
+        squared.leftCols(filled) * rows.leftCols(filled).transpose();
+    filled = 0;
+  };
   for (Eigen::Index i = 0; i < n; ++i) {
     const int b = static_cast<int>(i * blocks / n);
     if (b != current_block) {
@@ -206,12 +219,15 @@ ResidualStructure analyse_residuals(const FittedSamples& fit,
     relative(i) = d(i) * (shape_inverse * u.col(i)).norm();
     if (!(w(i) > 0.0)) continue;
     const Vector9d g = distance_row(shape_inverse, u.col(i), d(i));
-    information.noalias() += w(i) * g * g.transpose();
-    information_squared.noalias() += w(i) * w(i) * g * g.transpose();
+    rows.col(filled) = g;
+    weighted.col(filled) = w(i) * g;
+    squared.col(filled) = w(i) * w(i) * g;
+    if (++filled == kInformationChunk) flush();
     block.noalias() += w(i) * d(i) * g;
     sum_squares += d(i) * d(i);
     inliers += 1.0;
   }
+  flush();
   block_scores.noalias() += block * block.transpose();
 
   out.residual_sigma =

@@ -155,14 +155,31 @@ bool assess_uncertainty(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   return true;
 }
 
-// A failure of a stage before the verdict, led by what the raw coverage says when it
-// finds a weak rotation axis: a log turned about one axis only fails for that reason,
-// whatever stage notices it first. The raw coverage is computed here, on failure only.
+// The coverage of the raw samples' directions about the centre of their algebraic sphere
+// fit or, when that fails or finds no weak axis, about their robust centre. A patch of
+// directions (a short pan, a cap) has its robust centre inside the patch, where the
+// directions seem to spread all round; the sphere through it sees that they barely
+// change. A single circle's sphere centre lies on its axis (wherever along it): about
+// it the directions still form one circle.
+Coverage failure_coverage(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                          const FitOptions& options) {
+  const internal::AlgebraicFit sphere = internal::algebraic_fit(raw, Model::kSphere);
+  if (sphere.status == FitStatus::kOk) {
+    Coverage about_sphere =
+        compute_coverage(raw.colwise() - sphere.centre, options.coverage);
+    if (!about_sphere.weak_axes.empty()) return about_sphere;
+  }
+  return compute_raw_coverage(raw, options.coverage);
+}
+
+// A failure of a stage before the verdict, led by what the coverage of the raw samples
+// says when it finds a weak rotation axis: a log turned about one axis only fails for
+// that reason, whatever stage notices it first. Computed here, on failure only.
 FitSummary diagnosed_failure(FitSummary summary, FitStatus status,
                              const std::string& message,
                              const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                              const FitOptions& options) {
-  const Coverage raw_coverage = compute_raw_coverage(raw, options.coverage);
+  const Coverage raw_coverage = failure_coverage(raw, options);
   if (raw_coverage.hints.empty() || raw_coverage.weak_axes.empty()) {
     return failure(std::move(summary), status, message);
   }

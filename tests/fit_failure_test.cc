@@ -124,6 +124,23 @@ TEST(FitFailure, QuadricThatIsNotAnEllipsoid) {
   ExpectRefused(fit(raw, FitOptions()), FitStatus::kNotEllipsoid, "not an ellipsoid");
 }
 
+TEST(FitFailure, ASmallPatchOfDirectionsSaysHowToTurn) {
+  // The field direction within a 10-degree cap (a short pan): whichever stage fails, the
+  // message starts from the rotation the log lacks. The patch's robust centre lies inside
+  // the patch, where the directions seem to spread all round; about the algebraic
+  // sphere's centre they barely change.
+  SimulationOptions options;
+  options.truth = thesis_truth();
+  options.trajectory = Trajectory::kCap;
+  options.cap_half_angle_deg = 10.0;
+  options.samples = 2000;
+  const FitSummary summary = fit(simulate(options).raw, FitOptions());
+  EXPECT_FALSE(summary.ok());
+  EXPECT_THAT(summary.message,
+              HasSubstr("the field direction barely changed: rotate about"));
+  ExpectAllFinite(summary);
+}
+
 TEST(FitFailure, IterationCapIsNotAConvergedFit) {
   // The thesis data take two Levenberg-Marquardt iterations from the algebraic start;
   // stopped after one, the estimate is not the maximum-likelihood one.

@@ -120,5 +120,28 @@ TEST(RealData, RollAndTiltIsEitherHonestOrRefused) {
   EXPECT_LE(measured / summary.predicted_direction_error_deg, 2.0);
 }
 
+TEST(RealData, ShortLogsAreToldHowToTurn) {
+  // Issue 12, part 5: the diagnosis of the rotation comes first, whatever stage fails.
+  // The pan's samples span a few degrees of field direction (sd 0.06 of a 0.54 gauss
+  // field): its robust centre lies inside the patch, so the raw coverage about it sees
+  // no weak axis; about the algebraic sphere's centre the directions barely change.
+  const Eigen::Matrix3Xd pan = hmc5883l("pan-along-z-pointing-up_hmc5883l");
+  const Eigen::Matrix3Xd about_x =
+      hmc5883l("rotate-ccw-around-x-pointing-forward_hmc5883l");
+  if (pan.cols() == 0 || about_x.cols() == 0) {
+    GTEST_SKIP() << "real data not found in " << MAGCAL_REAL_DATA_DIR;
+  }
+  const FitSummary panned = fit(pan, FitOptions());
+  ASSERT_FALSE(panned.ok());
+  EXPECT_NE(panned.message.find("the field direction barely changed: rotate about"),
+            std::string::npos)
+      << panned.message;
+  EXPECT_EQ(panned.message.find("coverage"), 0u) << panned.message;
+  const FitSummary turned = fit(about_x, FitOptions());
+  ASSERT_FALSE(turned.ok());
+  EXPECT_NE(turned.message.find("only about the X axis"), std::string::npos)
+      << turned.message;
+}
+
 }  // namespace
 }  // namespace magcal

@@ -1,9 +1,10 @@
 // Whole-pipeline benchmarks (targets and measured figures: bench/README.md):
-//  - BM_Pipeline/14326: parse CSV text + algebraic fit + refinement + covariance, the
-//    thesis's example size. Target <= 50 ms wall time on a 2-core machine.
+//  - BM_Pipeline/14326: parse CSV text + algebraic fit + refinement + covariance and the
+//    predicted heading error, the thesis's example size. Target <= 20 ms wall time on a
+//    2-core machine.
 //  - BM_Fit/N for N = 10^3 .. 10^6: fit() alone on simulated samples, to show how the
-//  time
-//    grows. Target for 10^6: <= 3 s (peak memory: bench/time_magcal_fit.sh).
+//    time grows. Target for 10^6: <= 1.5 s (peak memory <= 300 B per sample:
+//    bench/time_magcal_fit.sh).
 // Run: build/release/bench/fit_benchmark --benchmark_repetitions=5
 //        --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>

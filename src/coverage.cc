@@ -25,7 +25,19 @@ struct Partition {
   std::vector<double> z_top;  // bands + 1 entries, from 1 down to -1
   std::vector<int> first;
   std::vector<int> count;
+  // Per band, the pseudo-angles (pseudo_angle()) of its count - 1 inner longitude
+  // boundaries -pi + 2 pi j / count, ascending: a sample's slot is how many lie at or
+  // below its own, without an atan2 per sample.
+  std::vector<std::vector<double>> boundaries;
 };
+
+// A strictly increasing function of atan2(y, x) on (-pi, pi] with the same sign
+// convention for a signed zero y: sign(y) (1 - x / (|x| + |y|)), in [-2, 2].
+// Precondition: (x, y) != (0, 0).
+double pseudo_angle(double x, double y) {
+  const double p = 1.0 - x / (std::abs(x) + std::abs(y));
+  return std::signbit(y) ? -p : p;
+}
 
 Partition make_partition(int cells) {
   assert(cells >= 1);
@@ -69,6 +81,14 @@ Partition make_partition(int cells) {
   }
   partition.z_top.back() = -1.0;
   assert(cumulative == cells);
+  for (const int n : partition.count) {
+    std::vector<double> bounds;
+    for (int j = 1; j < n; ++j) {
+      const double longitude = -kPi + 2.0 * kPi * j / n;
+      bounds.push_back(pseudo_angle(std::cos(longitude), std::sin(longitude)));
+    }
+    partition.boundaries.push_back(std::move(bounds));
+  }
   return partition;
 }
 
@@ -90,9 +110,19 @@ int cell_in(const Partition& partition, const Eigen::Vector3d& direction) {
   }
   band = low;
   const int n = partition.count[band];
-  const double longitude = std::atan2(direction.y(), direction.x()) + kPi;  // [0, 2 pi]
-  const int slot = std::clamp(static_cast<int>(longitude / (2.0 * kPi) * n), 0, n - 1);
-  return partition.first[band] + slot;
+  if (n == 1) return partition.first[band];
+  if (direction.x() == 0.0 && direction.y() == 0.0) {
+    // On the axis: atan2's convention for the signed zeros.
+    const double longitude = std::atan2(direction.y(), direction.x()) + kPi;
+    return partition.first[band] +
+           std::clamp(static_cast<int>(longitude / (2.0 * kPi) * n), 0, n - 1);
+  }
+  const std::vector<double>& bounds =
+      partition.boundaries[static_cast<std::size_t>(band)];
+  const double p = pseudo_angle(direction.x(), direction.y());
+  return partition.first[band] +
+         static_cast<int>(std::upper_bound(bounds.begin(), bounds.end(), p) -
+                          bounds.begin());
 }
 
 std::string percent(double fraction) {

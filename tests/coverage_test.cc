@@ -67,6 +67,29 @@ TEST(CoverageCell, CentreRoundTrips) {
   }
 }
 
+TEST(CoverageCell, LongitudeSlotsAreEqual) {
+  // Along each band's middle latitude the cell changes at the longitudes -pi + 2 pi j / n
+  // exactly (n the band's cells): the slot is floor((longitude + pi) n / (2 pi)).
+  for (const int cells : {10, 100, 1600}) {
+    for (int index = 0; index < cells;) {
+      const Eigen::Vector3d centre = coverage_cell_centre(index, cells);
+      const double z = centre.z(), rho = std::sqrt(1.0 - z * z);
+      // The band: the cells at this latitude.
+      int n = 0;
+      while (index + n < cells && coverage_cell_centre(index + n, cells).z() == z) ++n;
+      for (int k = 0; k < 5000; ++k) {
+        const double longitude = -M_PI + 2.0 * M_PI * (k + 0.5) / 5000.0;
+        const double scaled = (longitude + M_PI) * n / (2.0 * M_PI);
+        if (std::abs(scaled - std::round(scaled)) < 1e-9) continue;  // on a boundary
+        const Eigen::Vector3d u(rho * std::cos(longitude), rho * std::sin(longitude), z);
+        EXPECT_EQ(coverage_cell(u, cells), index + static_cast<int>(scaled))
+            << "cells " << cells << ", longitude " << longitude;
+      }
+      index += n;
+    }
+  }
+}
+
 TEST(CoverageCell, CellsHaveEqualArea) {
   // Uniform random directions fall in equal-area cells with equal probability: Pearson's
   // chi-square over the cells then has mean (cells - 1) and sd sqrt(2 (cells - 1)). 5 sd

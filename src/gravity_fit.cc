@@ -7,6 +7,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -16,7 +17,9 @@
 
 #include "ceres_loss.h"
 #include "gravity_fit_cost.h"
+#include "gravity_heading.h"
 #include "gravity_residuals.h"
+#include "residual_structure.h"
 
 namespace magcal::internal {
 namespace {
@@ -102,11 +105,23 @@ struct Solve {
   ceres::Solver::Summary summary;
   bool covariance_ok = false;
   Eigen::MatrixXd covariance;  // kParameters x kParameters, gravity_fit.h's order
+  Eigen::MatrixXd structured;  // the same with the time-block sandwich's share
+  double time_z = 0.0;
 };
 
+// The map from gravity_fit.h's 13 parameters to Ceres' 14 ambient ones at p: Ceres'
+// quaternion tangent is half the rotation vector (Plus = [cos|d|, sin|d| d^] * q).
+Eigen::Matrix<double, kAmbientParameters, kParameters> tangent_map(const Parameters& p) {
+  Eigen::Matrix<double, kAmbientParameters, kParameters> tangent;
+  tangent.setZero();
+  tangent.topLeftCorner<9, 9>().setIdentity();
+  tangent.block<4, 3>(9, 9) = 0.5 * quaternion_plus_jacobian(p.rotation);
+  tangent(13, 12) = 1.0;
+  return tangent;
+}
+
 // The covariance of gravity_fit.h's order from the Gauss-Newton information at p
-// (the loss-corrected J^T J, as ceres::Covariance): Ceres' quaternion tangent is half
-// the rotation vector (Plus = [cos|d|, sin|d| d^] * q), so the rotation rows scale by 2.
+// (the loss-corrected J^T J, as ceres::Covariance; tangent_map()).
 // False when the information is singular (reciprocal condition below 1e-14, Ceres'
 // default).
 bool parameter_covariance(const GravityCostInput& input, const Parameters& p,
@@ -116,11 +131,7 @@ bool parameter_covariance(const GravityCostInput& input, const Parameters& p,
   double cost = 0.0;
   if (!accumulate_normal_equations(input, 0, input.raw->cols(), p, &jtj, &jtr, &cost))
     return false;
-  Eigen::Matrix<double, kAmbientParameters, kParameters> tangent;
-  tangent.setZero();
-  tangent.topLeftCorner<9, 9>().setIdentity();
-  tangent.block<4, 3>(9, 9) = 0.5 * quaternion_plus_jacobian(p.rotation);
-  tangent(13, 12) = 1.0;
+  const auto tangent = tangent_map(p);
   const int size = dip_free ? kParameters : kParameters - 1;
   const Eigen::MatrixXd information =
       (tangent.transpose() * jtj * tangent).topLeftCorner(size, size);
@@ -137,6 +148,32 @@ bool parameter_covariance(const GravityCostInput& input, const Parameters& p,
       scale.asDiagonal() * eigen.eigenvectors() * values.cwiseInverse().asDiagonal() *
       eigen.eigenvectors().transpose() * scale.asDiagonal();
   return covariance->allFinite();
+}
+
+// The time-block sandwich's share (gravity_fit.h, structured_covariance) into *out.
+void add_time_structure(const GravityCostInput& input, const Parameters& p,
+                        const GravityFitOptions& options, Solve* out) {
+  out->structured = out->covariance;
+  const int blocks = static_cast<int>(std::min<Eigen::Index>(
+      options.time_blocks, std::max<Eigen::Index>(1, input.raw->cols() / 2)));
+  AmbientMatrix outer;
+  if (blocks <= kParameters || !block_score_outer(input, p, blocks, &outer)) return;
+  const auto tangent = tangent_map(p);
+  const Eigen::MatrixXd& c = out->covariance;
+  const Eigen::MatrixXd middle = tangent.transpose() * outer * tangent;
+  const Eigen::MatrixXd sandwich = static_cast<double>(blocks) /
+                                   static_cast<double>(blocks - kParameters) * c *
+                                   middle * c;
+  // Sizes in the information metric: tr(C^+ S) against tr(C^+ C), the pseudo-inverse
+  // leaving out a fixed dip's zero row.
+  const Eigen::MatrixXd information = c.completeOrthogonalDecomposition().pseudoInverse();
+  const double white_size = (information * c).trace();
+  const double time_size = (information * sandwich).trace();
+  if (!(white_size > 0.0) || !std::isfinite(time_size)) return;
+  out->time_z = (time_size / white_size - 1.0) /
+                std::sqrt(2.0 / static_cast<double>(blocks - kParameters));
+  out->structured =
+      c + ramp(out->time_z, options.structure_significance) * (sandwich - c);
 }
 
 Solve solve(const Data& data, const Sigmas& sigmas, const GravityFitOptions& options,
@@ -175,68 +212,8 @@ Solve solve(const Data& data, const Sigmas& sigmas, const GravityFitOptions& opt
   ceres::Solve(solver, &problem, &out.summary);
   if (want_covariance && out.summary.termination_type == ceres::CONVERGENCE)
     out.covariance_ok = parameter_covariance(input, *p, dip_free, &out.covariance);
+  if (out.covariance_ok) add_time_structure(input, *p, options, &out);
   return out;
-}
-
-// The heading of h about down, in the body frame: the angle of h's horizontal part from
-// the horizontal part of the body's x axis (y when down is along x).
-// The horizontal axes (e1, e2) of the heading about down.
-void heading_axes(const Eigen::Vector3d& down, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
-  Eigen::Vector3d reference = Eigen::Vector3d::UnitX();
-  if (std::abs(down.x()) > 0.9) reference = Eigen::Vector3d::UnitY();
-  *e1 = (reference - reference.dot(down) * down).normalized();
-  *e2 = down.cross(*e1);
-}
-
-double body_heading(const Eigen::Vector3d& h, const Eigen::Vector3d& down) {
-  Eigen::Vector3d e1, e2;
-  heading_axes(down, &e1, &e2);
-  return std::atan2(h.dot(e2), h.dot(e1));
-}
-
-Eigen::VectorXd static_headings(const Data& data, const Parameters& p) {
-  const Eigen::Matrix3d a = p.alignment() * p.soft_iron();
-  Eigen::VectorXd headings(static_cast<Eigen::Index>(data.static_index.size()));
-  for (Eigen::Index k = 0; k < headings.size(); ++k) {
-    headings(k) = body_heading(a * (data.raw.col(data.static_index[k]) - p.offset),
-                               data.down.col(k));
-  }
-  return headings;
-}
-
-// sqrt(mean_i J_i Sigma J_i^T) over the static samples, J_i = d heading_i / d theta:
-// with heading = atan2(h . e2, h . e1), h = R W (m - b), d heading / dh = (x e2 - y e1)
-// / (x^2 + y^2), x = h . e1, y = h . e2; then dh = -R W db, R dW (m - b), r x h (the
-// rotation vector), and 0 for the dip.
-double predicted_heading_deg(const Data& data, const Parameters& p,
-                             const Eigen::MatrixXd& covariance) {
-  const auto n = static_cast<Eigen::Index>(data.static_index.size());
-  const Eigen::Matrix3d r = p.alignment();
-  const Eigen::Matrix3d a = r * p.soft_iron();
-  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(n, kParameters);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    Eigen::Vector3d e1, e2;
-    heading_axes(data.down.col(k), &e1, &e2);
-    const Eigen::Vector3d v = data.raw.col(data.static_index[k]) - p.offset;
-    const Eigen::Vector3d h = a * v;
-    const double x = h.dot(e1);
-    const double y = h.dot(e2);
-    const Eigen::Vector3d g = (x * e2 - y * e1) / (x * x + y * y);
-    jacobian.row(k).segment<3>(0) = -(a.transpose() * g).transpose();
-    jacobian.row(k).segment<6>(3) = symmetric_gradient(r.transpose() * g, v).transpose();
-    jacobian.row(k).segment<3>(9) = h.cross(g).transpose();
-  }
-  const double mean_variance =
-      (jacobian * covariance).cwiseProduct(jacobian).sum() / static_cast<double>(n);
-  return std::sqrt(std::max(0.0, mean_variance)) / kDegToRad;
-}
-
-// 1 - |mean of (cos, sin) heading|: 0 when every heading is the same, 1 when spread.
-double heading_spread(const Eigen::VectorXd& headings) {
-  if (headings.size() == 0) return 0.0;
-  const double c = headings.array().cos().mean();
-  const double s = headings.array().sin().mean();
-  return 1.0 - std::hypot(c, s);
 }
 
 std::string degrees(double radians, int digits = 2) {
@@ -274,6 +251,8 @@ bool GravityFitOptions::Validate(std::string* error) const {
   if (!(loss_scale > 0.0)) return fail("the loss scale must be positive");
   if (max_iterations < 1 || num_threads < 1)
     return fail("max_iterations and num_threads must be at least 1");
+  if (time_blocks < 2 || !(structure_significance > 1.0))
+    return fail("time_blocks must be at least 2 and structure_significance above 1");
   return true;
 }
 
@@ -416,6 +395,13 @@ Parameters start_parameters(const Data& data, const Ellipsoid& start,
   return p;
 }
 
+// The guard's sentence for static samples whose headings do not turn.
+std::string unturned(double spread) {
+  return "the static samples' headings do not turn (circular variance " +
+         std::to_string(spread) +
+         "): the alignment cannot be told; hold the device still at more headings";
+}
+
 void set_status(GravityFitStatus status, std::string message, GravityFitResult* result) {
   result->status = status;
   result->message = std::move(message);
@@ -425,6 +411,7 @@ void set_status(GravityFitStatus status, std::string message, GravityFitResult* 
 // The estimate's figures and the guard's verdict, after the second solve.
 void judge(const Data& data, const Parameters& p, const Solve& last,
            const GravityFitOptions& options, GravityFitResult* result) {
+  const StaticView view{data.raw, data.static_index, data.down};
   const Sigmas sigmas = predicted_sigmas(data, p);
   const Eigen::VectorXd d = dip_residuals(data, p);
   result->dip_chi2 = (d.array() / sigmas.dip.array()).square().mean();
@@ -436,7 +423,7 @@ void judge(const Data& data, const Parameters& p, const Solve& last,
       std::sqrt(((w * (data.raw.colwise() - p.offset)).colwise().norm().array() - 1.0)
                     .square()
                     .mean());
-  result->heading_spread = heading_spread(static_headings(data, p));
+  result->heading_spread = heading_spread(static_headings(view, p));
   if (last.summary.termination_type != ceres::CONVERGENCE) {
     set_status(GravityFitStatus::kNoConvergence,
                "the joint fit did not converge (" + last.summary.message + ")", result);
@@ -468,11 +455,7 @@ void judge(const Data& data, const Parameters& p, const Solve& last,
     return;
   }
   if (result->heading_spread < options.min_heading_spread) {
-    set_status(GravityFitStatus::kDegenerate,
-               "the static samples' headings do not turn (circular variance " +
-                   std::to_string(result->heading_spread) +
-                   "): turn the device through more headings while it is still",
-               result);
+    set_status(GravityFitStatus::kDegenerate, unturned(result->heading_spread), result);
     return;
   }
   if (!last.covariance_ok) {
@@ -483,10 +466,15 @@ void judge(const Data& data, const Parameters& p, const Solve& last,
     return;
   }
   result->covariance = last.covariance;
-  result->predicted_heading_error_deg = predicted_heading_deg(data, p, last.covariance);
+  result->predicted_heading_error_deg = predicted_heading_deg(view, p, last.covariance);
+  result->structured_covariance = last.structured;
+  result->predicted_heading_error_structured_deg =
+      predicted_heading_deg(view, p, last.structured);
+  result->time_structure_z = last.time_z;
   const double limit = 1.0 + std::max(options.min_dip_excess,
                                       options.consistency_sigmas *
                                           std::sqrt(2.0 / static_cast<double>(d.size())));
+  result->dip_chi2_limit = limit;
   if (result->dip_chi2 > limit) {
     char text[320];
     std::snprintf(text, sizeof(text),
@@ -536,6 +524,14 @@ GravityFitResult fit_with_gravity(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   }
   result.dip_fixed = !std::isnan(options.known_inclination_deg);
   Parameters p = start_parameters(data, start, options);
+  // At the start already: static samples all at one heading (a log that rests at one
+  // pose) leave the rotation free, and the solve would wander to a false minimum.
+  const StaticView view{data.raw, data.static_index, data.down};
+  result.heading_spread = heading_spread(static_headings(view, p));
+  if (result.heading_spread < options.min_heading_spread) {
+    set_status(GravityFitStatus::kDegenerate, unturned(result.heading_spread), &result);
+    return result;
+  }
   // The bias terms c_i at the start: O(sigma^2), their change with W is far below it.
   const Solve last =
       solve(data, predicted_sigmas(data, p), options, !result.dip_fixed, true, &p);

@@ -122,12 +122,17 @@ struct GravityFitOptions {
   double loss_scale = 3.0;
   int max_iterations = 100;
   int num_threads = 2;  // the machine has 2 cores
+  // Time blocks of the block sandwich (structure correlated in time) and the z from
+  // which it counts fully: UncertaintyOptions' time_blocks and significance (50, 3).
+  int time_blocks = 50;
+  double structure_significance = 3.0;
 
   // False, with the reason in *error (may be null), for a non-positive gravity or
   // tolerance, a known inclination outside [-90, 90], max_abs_dip_deg outside (0, 90),
   // negative noise, consistency_sigmas <= 0, min_dip_excess < 0, max_misalignment_deg
   // outside (0, 180], min_static_samples < 1, a heading spread outside [0, 1), a
-  // non-positive loss scale, or fewer than 1 iteration or thread.
+  // non-positive loss scale, fewer than 1 iteration or thread, fewer than 2 time blocks
+  // or a significance not above 1.
   bool Validate(std::string* error) const;
 };
 
@@ -166,10 +171,21 @@ struct GravityFitResult {
   // Predicted RMS heading error the parameters' uncertainty adds, degrees, over the
   // static samples' attitudes (the heading of h about down: level use).
   double predicted_heading_error_deg = 0.0;
+  // The covariance with the residual's structure correlated in time: the time-block
+  // sandwich C (sum_b g_b g_b^T) C B / (B - 13) of the scores g_b over time_blocks
+  // blocks, taken in proportion to its significance (ramp() of residual_structure.h:
+  // none below 1 standard error of its white-noise scatter sqrt(2 / (B - 13)), all from
+  // structure_significance up), `covariance` otherwise; its heading figure as above.
+  // The sandwich also holds the weights' effect (w_i^2 against w_i in the information).
+  Eigen::MatrixXd structured_covariance;
+  double predicted_heading_error_structured_deg = 0.0;
+  // The sandwich's size against the white covariance's, in standard errors (z).
+  double time_structure_z = 0.0;
 
   // Consistency of the dip term: mean (d_i / sigma_d,i)^2 over the static samples (1
   // for white noise as modelled), and the RMS of d_i against its predicted RMS.
   double dip_chi2 = 0.0;
+  double dip_chi2_limit = 0.0;  // above it: kInconsistent (GravityFitOptions)
   double dip_residual_rms = 0.0;
   double dip_predicted_rms = 0.0;
   // RMS of |h_i| - 1 over all samples at the solution (unit field).

@@ -240,6 +240,23 @@ bool accumulate_normal_equations(const GravityCostInput& input, Eigen::Index beg
   return std::isfinite(*cost) && (!want_jacobian || jtj->allFinite());
 }
 
+bool block_score_outer(const GravityCostInput& input, const Parameters& p, int blocks,
+                       AmbientMatrix* outer) {
+  const Eigen::Index samples = input.raw->cols();
+  outer->setZero();
+  AmbientMatrix jtj;
+  AmbientRow jtr;
+  double cost = 0.0;
+  for (int b = 0; b < blocks; ++b) {
+    const Eigen::Index begin = samples * b / blocks;
+    const Eigen::Index end = samples * (b + 1) / blocks;
+    if (!accumulate_normal_equations(input, begin, end, p, &jtj, &jtr, &cost))
+      return false;
+    outer->noalias() += jtr * jtr.transpose();
+  }
+  return outer->allFinite();
+}
+
 void add_chunked_residuals(const GravityCostInput& input, Parameters* p,
                            ceres::Problem* problem) {
   const Eigen::Index samples = input.raw->cols();

@@ -64,6 +64,13 @@ bool accumulate_normal_equations(const GravityCostInput& input, Eigen::Index beg
                                  Eigen::Index end, const Parameters& p,
                                  AmbientMatrix* jtj, AmbientRow* jtr, double* cost);
 
+// sum_b g_b g_b^T over `blocks` consecutive time blocks of equal length (samples in
+// order), g_b = J_b^T r_b the (loss-corrected) score of block b in the ambient
+// parameters: the middle of the time-block sandwich (docs/gravity.md, "Structure").
+// False on a non-finite value.
+bool block_score_outer(const GravityCostInput& input, const Parameters& p, int blocks,
+                       AmbientMatrix* outer);
+
 // Ceres' Plus Jacobian of the quaternion manifold at q (4 x 3).
 Eigen::Matrix<double, 4, 3> quaternion_plus_jacobian(const double* q);
 

@@ -15,8 +15,6 @@
 namespace magcal::internal {
 namespace {
 
-double ramp(double z, double significance);
-
 // Second differences e = d[i+1] - 2 d[i] + d[i-1] of white noise have variance 6 sigma^2.
 constexpr double kSecondDifferenceVariance = 6.0;
 // Relative standard error of a MAD-based sigma from n values, times sqrt(n): the MAD has
@@ -164,18 +162,13 @@ void repeatable_variance(const Eigen::VectorXd& relative, const Eigen::Matrix3Xd
   out->repeatable_variance = share * std::max(0.0, average);
 }
 
-// How much of a structure estimate to use, from its statistic z (in standard errors):
-// none below 1, all from `significance` up, linear between. A ramp rather than a gate, so
-// that the prediction, and a verdict taken from it, does not jump when a structure
-// crosses the threshold from one log to the next; under white noise z exceeds 1 in 16 %
-// of logs and then adds a fraction of a standard error, a few percent of the white part.
+}  // namespace
+
 double ramp(double z, double significance) {
   if (!(z > 1.0)) return 0.0;
   if (z >= significance) return 1.0;
   return (z - 1.0) / (significance - 1.0);
 }
-
-}  // namespace
 
 ResidualStructure analyse_residuals(const FittedSamples& fit,
                                     const UncertaintyOptions& options,

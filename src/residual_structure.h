@@ -21,6 +21,7 @@
 #define MAGCAL_SRC_RESIDUAL_STRUCTURE_H_
 
 #include <Eigen/Core>
+
 #include "ellipsoid.h"
 #include "magcal/fit.h"
 
@@ -71,6 +72,13 @@ struct ResidualStructure {
   bool conditioned = false;
   double reciprocal_condition = 0.0;
 };
+
+// How much of a structure estimate to use, from its statistic z (in standard errors):
+// none below 1, all from `significance` up, linear between. A ramp rather than a gate, so
+// that the prediction, and a verdict taken from it, does not jump when a structure
+// crosses the threshold from one log to the next; under white noise z exceeds 1 in 16 %
+// of logs and then adds a fraction of a standard error, a few percent of the white part.
+double ramp(double z, double significance);
 
 // Analyses the residuals of a fit. Precondition: every pointer in `fit` is non-null and
 // of the same length N >= 1; options.Validate() is true.

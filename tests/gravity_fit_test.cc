@@ -51,10 +51,10 @@ TEST(GravityFit, LevelOnlyDipUnbiased) {
 
 // A slow vehicle (0.5 m/s, the sensor 0.1 m from the centre of rotation): the static
 // samples' down is off by up to 0.5 deg from motion the thresholds let through, model
-// error the white-noise prediction does not hold (measured 2-3x the prediction where
-// the consistency check passes: the motion error is correlated in time, which the
-// chi-square does not see; not done, docs/gravity.md). The estimate stays within issue
-// 13's target, whether the check passes or fires.
+// error the white-noise prediction does not hold (measured 3x the prediction where the
+// consistency check passes: the motion error is correlated in time, which the
+// chi-square does not see, but the time-block sandwich does). The estimate stays within
+// issue 13's target, whether the check passes or fires.
 TEST(GravityFit, SlowVehicleNeverConfidentlyWrong) {
   for (std::uint64_t seed : {1, 2}) {
     Scenario scenario;
@@ -62,9 +62,17 @@ TEST(GravityFit, SlowVehicleNeverConfidentlyWrong) {
     const Simulation sim = simulate_scenario(scenario);
     const GravityFitResult fit = joint_fit(sim, magnitude_only(sim.raw).ellipsoid);
     const double joint = heading_error_deg(sim, fit);
-    std::printf("%s\nheading error %.3f deg\n", fit.BriefReport().c_str(), joint);
+    std::printf(
+        "%s\nheading error %.3f deg (with the time-block sandwich predicted %.3f, "
+        "z %.2f)\n",
+        fit.BriefReport().c_str(), joint, fit.predicted_heading_error_structured_deg,
+        fit.time_structure_z);
     EXPECT_TRUE(fit.ok() || fit.status == GravityFitStatus::kInconsistent) << fit.message;
     EXPECT_LE(joint, 1.0);
+    // The time-block sandwich counts the motion error's correlation in time: where the
+    // check passes (seed 2) the white-noise figure was 3.2x optimistic (0.10 against
+    // 0.32 deg), the structured one is within issue 13's 2x (0.19).
+    if (fit.ok()) EXPECT_LE(joint, 2.0 * fit.predicted_heading_error_structured_deg);
   }
 }
 

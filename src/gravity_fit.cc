@@ -466,10 +466,11 @@ void judge(const Data& data, const Parameters& p, const Solve& last,
     return;
   }
   result->covariance = last.covariance;
-  result->predicted_heading_error_deg = predicted_heading_deg(view, p, last.covariance);
+  const Eigen::MatrixXd jacobian = heading_jacobian(view, p);
+  result->predicted_heading_error_deg = predicted_heading_deg(jacobian, last.covariance);
   result->structured_covariance = last.structured;
   result->predicted_heading_error_structured_deg =
-      predicted_heading_deg(view, p, last.structured);
+      predicted_heading_deg(jacobian, last.structured);
   result->time_structure_z = last.time_z;
   const double limit = 1.0 + std::max(options.min_dip_excess,
                                       options.consistency_sigmas *

@@ -196,7 +196,7 @@ Eigen::Matrix<double, 4, 3> quaternion_plus_jacobian(const double* q) {
 bool accumulate_normal_equations(const GravityCostInput& input, Eigen::Index begin,
                                  Eigen::Index end, const Parameters& parameters,
                                  AmbientMatrix* jtj, AmbientRow* jtr, double* cost) {
-  const bool want_jacobian = jtj != nullptr && jtr != nullptr;
+  const bool want_jacobian = jtr != nullptr;
   const RowParameters p(parameters);
   const auto& index = *input.static_index;
   const auto first = std::lower_bound(index.begin(), index.end(), begin);
@@ -233,24 +233,24 @@ bool accumulate_normal_equations(const GravityCostInput& input, Eigen::Index beg
                 input.sigma_a / (*input.accel_norm)[static_cast<std::size_t>(k)],
                 std::sqrt(weights(i)), p, &row));
   }
-  if (want_jacobian) {
+  if (jtj != nullptr) {
     const auto used = rows.leftCols(count);
     jtj->noalias() = used * used.transpose();
   }
-  return std::isfinite(*cost) && (!want_jacobian || jtj->allFinite());
+  return std::isfinite(*cost) && (!want_jacobian || jtr->allFinite()) &&
+         (jtj == nullptr || jtj->allFinite());
 }
 
 bool block_score_outer(const GravityCostInput& input, const Parameters& p, int blocks,
                        AmbientMatrix* outer) {
   const Eigen::Index samples = input.raw->cols();
   outer->setZero();
-  AmbientMatrix jtj;
   AmbientRow jtr;
   double cost = 0.0;
   for (int b = 0; b < blocks; ++b) {
     const Eigen::Index begin = samples * b / blocks;
     const Eigen::Index end = samples * (b + 1) / blocks;
-    if (!accumulate_normal_equations(input, begin, end, p, &jtj, &jtr, &cost))
+    if (!accumulate_normal_equations(input, begin, end, p, nullptr, &jtr, &cost))
       return false;
     outer->noalias() += jtr * jtr.transpose();
   }

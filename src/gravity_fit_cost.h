@@ -59,7 +59,8 @@ Vector6d symmetric_gradient(const Eigen::Vector3d& a, const Eigen::Vector3d& c);
 
 // Sum over the samples [begin, end) and the static samples among them of the (loss-
 // corrected, as Ceres' Corrector) J^T J, J^T r and cost terms rho(r^2) (r^2 without a
-// loss). jtj and jtr may be null for the cost alone. False on a non-finite value.
+// loss). jtj may be null for J^T r and the cost, both for the cost alone. False on a
+// non-finite value.
 bool accumulate_normal_equations(const GravityCostInput& input, Eigen::Index begin,
                                  Eigen::Index end, const Parameters& p,
                                  AmbientMatrix* jtj, AmbientRow* jtr, double* cost);

@@ -43,8 +43,7 @@ Eigen::VectorXd static_headings(const StaticView& data, const Parameters& p) {
 // with heading = atan2(h . e2, h . e1), h = R W (m - b), d heading / dh = (x e2 - y e1)
 // / (x^2 + y^2), x = h . e1, y = h . e2; then dh = -R W db, R dW (m - b), r x h (the
 // rotation vector), and 0 for the dip.
-double predicted_heading_deg(const StaticView& data, const Parameters& p,
-                             const Eigen::MatrixXd& covariance) {
+Eigen::MatrixXd heading_jacobian(const StaticView& data, const Parameters& p) {
   const auto n = static_cast<Eigen::Index>(data.static_index.size());
   const Eigen::Matrix3d r = p.alignment();
   const Eigen::Matrix3d a = r * p.soft_iron();
@@ -61,8 +60,14 @@ double predicted_heading_deg(const StaticView& data, const Parameters& p,
     jacobian.row(k).segment<6>(3) = symmetric_gradient(r.transpose() * g, v).transpose();
     jacobian.row(k).segment<3>(9) = h.cross(g).transpose();
   }
-  const double mean_variance =
-      (jacobian * covariance).cwiseProduct(jacobian).sum() / static_cast<double>(n);
+  return jacobian;
+}
+
+double predicted_heading_deg(const Eigen::MatrixXd& jacobian,
+                             const Eigen::MatrixXd& covariance) {
+  if (jacobian.rows() == 0) return 0.0;
+  const double mean_variance = (jacobian * covariance).cwiseProduct(jacobian).sum() /
+                               static_cast<double>(jacobian.rows());
   return std::sqrt(std::max(0.0, mean_variance)) / kDegToRad;
 }
 

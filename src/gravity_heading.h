@@ -26,9 +26,11 @@ Eigen::VectorXd static_headings(const StaticView& data, const Parameters& p);
 // 1 - |mean of (cos, sin) heading|: 0 when every heading is the same, 1 when spread.
 double heading_spread(const Eigen::VectorXd& headings);
 
-// The predicted RMS heading error over the static samples' attitudes, degrees, for a
-// covariance in gravity_fit.h's order (13 x 13).
-double predicted_heading_deg(const StaticView& data, const Parameters& p,
+// d heading_k / d theta of each static sample (K x 13, gravity_fit.h's order), and
+// from it the predicted RMS heading error over the static samples' attitudes, degrees:
+// sqrt(mean_k J_k Sigma J_k^T) for a covariance Sigma (13 x 13).
+Eigen::MatrixXd heading_jacobian(const StaticView& data, const Parameters& p);
+double predicted_heading_deg(const Eigen::MatrixXd& jacobian,
                              const Eigen::MatrixXd& covariance);
 
 }  // namespace magcal::internal

@@ -16,7 +16,8 @@ endif()
 # calls the internal module directly, so it sees src/.
 add_executable(gravity_benchmark gravity_benchmark.cc)
 target_link_libraries(gravity_benchmark PRIVATE magcal::magcal benchmark::benchmark)
-target_include_directories(gravity_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_include_directories(gravity_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src
+                           ${PROJECT_SOURCE_DIR}/tests)
 target_compile_features(gravity_benchmark PRIVATE cxx_std_17)
 
 # Issue 13 on BROAD trial 02's level half (recorded and homogeneous field).

@@ -10,7 +10,11 @@
 // attitude), fit()'s verdict, and the joint fit's status, heading error and prediction.
 // Exits 0 with a message when the real data is absent.
 //
-// Run: build/release/bench/gravity_real_trial [--draws K] [--truth-start]
+// With --pipeline it runs magcal's fit() instead, on the log with its accelerometer and
+// with the accelerometer turned off, on the level half (both fields) and on the full
+// trials 02 and 21 (run_pipeline()).
+//
+// Run: build/release/bench/gravity_real_trial [--draws K] [--truth-start] [--pipeline]
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -30,34 +34,6 @@ namespace ts = magcal::test_support;
 
 constexpr double kMaxTiltDeg = 25.0;
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-
-// The samples with an optical attitude within kMaxTiltDeg of level, in time order.
-ts::RealTrial level_half(const ts::RealTrial& trial) {
-  ts::RealTrial level;
-  level.name = trial.name + " (tilt < 25 deg)";
-  std::vector<Eigen::Index> keep;
-  for (Eigen::Index i = 0; i < trial.size(); ++i) {
-    if (!trial.has_attitude[static_cast<std::size_t>(i)]) continue;
-    const Eigen::Vector3d up_body =
-        trial.body_to_enu[static_cast<std::size_t>(i)] * Eigen::Vector3d::UnitZ();
-    if (up_body.z() >= std::cos(kMaxTiltDeg * kDegToRad)) keep.push_back(i);
-  }
-  const auto n = static_cast<Eigen::Index>(keep.size());
-  level.acc_mps2.resize(3, n);
-  level.gyr_radps.resize(3, n);
-  level.mag_uT.resize(3, n);
-  for (Eigen::Index k = 0; k < n; ++k) {
-    const Eigen::Index i = keep[static_cast<std::size_t>(k)];
-    level.time_s.push_back(trial.time_s[static_cast<std::size_t>(i)]);
-    level.acc_mps2.col(k) = trial.acc_mps2.col(i);
-    level.gyr_radps.col(k) = trial.gyr_radps.col(i);
-    level.mag_uT.col(k) = trial.mag_uT.col(i);
-    level.body_to_enu.push_back(trial.body_to_enu[static_cast<std::size_t>(i)]);
-    level.has_attitude.push_back(true);
-    level.movement.push_back(trial.movement[static_cast<std::size_t>(i)]);
-  }
-  return level;
-}
 
 // The homogeneous stand-in: one world field f0 (the recorded one's mean) seen under the
 // optical attitude, plus white noise sigma per axis.
@@ -132,19 +108,60 @@ void run(const ts::RealTrial& trial, int draws, bool truth_start) {
   }
 }
 
+// magcal's fit() on the trial as a log with its accelerometer, against the same with
+// the accelerometer turned off (magnitude-only): status, the heading error measured under
+// the optical attitude and the one predicted, and the joint fit's figures.
+void run_pipeline(const ts::RealTrial& trial, int draws) {
+  for (int draw = 0; draw < draws; ++draw) {
+    const ts::Distortion distortion =
+        ts::draw_distortion(1 + static_cast<std::uint64_t>(draw));
+    const magcal::Samples samples = ts::distorted_samples(trial, distortion);
+    magcal::FitOptions magnitude_options;
+    magnitude_options.accelerometer.use = false;
+    const magcal::FitSummary magnitude = magcal::fit(samples, magnitude_options);
+    const magcal::FitSummary with = magcal::fit(samples, magcal::FitOptions());
+    auto measured = [&](const magcal::FitSummary& s) {
+      return s.calibration.Validate(nullptr)
+                 ? ts::heading_error_deg(trial, samples.raw, s.calibration)
+                 : std::nan("");
+    };
+    const magcal::FitSummary::Gravity& g = with.gravity;
+    std::printf(
+        "%s draw %d (n %lld): magnitude-only %s %.3f deg (predicted %.3f); with the "
+        "accelerometer %s %.3f deg (predicted %.3f over %s), joint %s%s: dip %.2f deg, "
+        "chi2 %.2f (limit %.2f), %lld static, misalignment %.2f deg (sigma %.2f), "
+        "joint predicted %.3f (noise %.3f)\n",
+        trial.name.c_str(), draw + 1, static_cast<long long>(samples.raw.cols()),
+        magnitude.ok() ? "accepted" : "refused", measured(magnitude),
+        magnitude.predicted_heading_error_deg, with.ok() ? "accepted" : "refused",
+        measured(with), with.predicted_heading_error_deg,
+        magcal::to_string(with.heading_envelope), g.status.c_str(),
+        g.used ? " (used)" : "", g.dip_deg, g.dip_chi2, g.dip_chi2_limit,
+        static_cast<long long>(g.static_samples), g.misalignment_deg,
+        g.misalignment_sigma_deg, g.predicted_heading_error_deg,
+        g.predicted_heading_error_noise_deg);
+    std::printf("  accelerometer: %s\n", g.reason.c_str());
+    if (!with.ok()) std::printf("  refusal: %s\n", with.message.c_str());
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int draws = 3;
   bool truth_start = false;
+  bool pipeline = false;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     if (flag == "--draws" && i + 1 < argc) {
       draws = std::atoi(argv[++i]);
     } else if (flag == "--truth-start") {
       truth_start = true;
+    } else if (flag == "--pipeline") {
+      pipeline = true;
     } else {
-      std::fprintf(stderr, "usage: %s [--draws K] [--truth-start]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--draws K] [--truth-start] [--pipeline]\n",
+                   argv[0]);
       return 2;
     }
   }
@@ -155,12 +172,21 @@ int main(int argc, char** argv) {
     std::printf("%s\n", load.message.c_str());
     return load.status == ts::TrialStatus::kAbsent ? 0 : 1;
   }
-  const ts::RealTrial level = level_half(trial);
+  const ts::RealTrial level = ts::level_part(trial, kMaxTiltDeg);
   const double sigma = internal::second_difference_sigma(level.mag_uT, {});
   std::printf("%s: %lld level samples of %lld, magnetometer noise %.3f uT per axis\n",
               trial.name.c_str(), static_cast<long long>(level.size()),
               static_cast<long long>(trial.size()), sigma);
-  run(level, draws, truth_start);
-  run(homogeneous(level, sigma, 7), draws, truth_start);
+  if (!pipeline) {
+    run(level, draws, truth_start);
+    run(homogeneous(level, sigma, 7), draws, truth_start);
+    return 0;
+  }
+  run_pipeline(level, draws);
+  run_pipeline(homogeneous(level, sigma, 7), draws);
+  run_pipeline(trial, draws);
+  ts::RealTrial trial21;
+  if (ts::load_broad_trial(ts::BroadTrial::k21FastCombined, &trial21).ok())
+    run_pipeline(trial21, draws);
   return 0;
 }

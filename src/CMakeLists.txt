@@ -45,6 +45,7 @@ add_library(magcal
   column_names.cc
   subsample.cc
   refine.cc
+  gravity_choice.cc
   gravity_heading.cc
   gravity_fit.cc
   gravity_fit_cost.cc

@@ -15,6 +15,7 @@
 #include "algebraic_fit.h"
 #include "direction_balance.h"
 #include "ellipsoid.h"
+#include "gravity_choice.h"
 #include "heading_error.h"
 #include "heading_setup.h"
 #include "model_selection.h"
@@ -342,7 +343,10 @@ FitSummary fit(const Samples& samples, const FitOptions& options) {
       inertial.gyro_to_radps = internal::gyro_to_radps(samples.gyro_units);
     }
   }
-  return fit_with(samples.raw, inertial, with_units);
+  FitSummary summary = fit_with(samples.raw, inertial, with_units);
+  if (inertial.accel == nullptr) return summary;
+  return internal::choose_with_gravity(samples.raw, inertial, samples.accel_units,
+                                       with_units, std::move(summary));
 }
 
 }  // namespace magcal

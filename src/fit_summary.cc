@@ -50,6 +50,17 @@ std::string FitSummary::BriefReport() const {
   if (!termination.empty()) {
     out << "solver: " << iterations << " iterations, " << termination << "\n";
   }
+  if (gravity.attempted) {
+    out << internal::printf_string(
+        "accelerometer-aided fit: %s, %lld static samples, dip %.3g deg%s, misalignment "
+        "%.3g deg (sigma %.2g), dip chi2 %.3g (limit %.3g), predicted heading error %.3g "
+        "deg (noise %.3g): %s\n",
+        gravity.status.c_str(), static_cast<long long>(gravity.static_samples),
+        gravity.dip_deg, gravity.dip_given ? " (given)" : "", gravity.misalignment_deg,
+        gravity.misalignment_sigma_deg, gravity.dip_chi2, gravity.dip_chi2_limit,
+        gravity.predicted_heading_error_deg, gravity.predicted_heading_error_noise_deg,
+        gravity.reason.c_str());
+  }
   for (const std::string& warning : warnings) out << "warning: " << warning << "\n";
   return out.str();
 }

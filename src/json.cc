@@ -278,6 +278,23 @@ void write_uncertainty(const FitSummary& summary, OrderedJson* f) {
   residual["time_correlated"] = summary.time_correlated_structure;
   residual["repeatable"] = summary.repeatable_structure;
   (*f)["residual"] = residual;
+  const FitSummary::Gravity& g = summary.gravity;
+  OrderedJson gravity;
+  gravity["attempted"] = g.attempted;
+  gravity["used"] = g.used;
+  gravity["status"] = g.status;
+  gravity["reason"] = g.reason;
+  gravity["dip_deg"] = number(g.dip_deg);
+  gravity["dip_given"] = g.dip_given;
+  gravity["misalignment_deg"] = number(g.misalignment_deg);
+  gravity["misalignment_sigma_deg"] = number(g.misalignment_sigma_deg);
+  gravity["dip_chi2"] = number(g.dip_chi2);
+  gravity["dip_chi2_limit"] = number(g.dip_chi2_limit);
+  gravity["static_samples"] = g.static_samples;
+  gravity["predicted_heading_error_deg"] = number(g.predicted_heading_error_deg);
+  gravity["predicted_heading_error_noise_deg"] =
+      number(g.predicted_heading_error_noise_deg);
+  (*f)["gravity"] = gravity;
 }
 
 }  // namespace

@@ -56,6 +56,8 @@ magcal_add_test(verdict_stability_test SOURCES verdict_stability_test.cc)
 magcal_add_test(model_error_scenarios_test SOURCES model_error_scenarios_test.cc)
 magcal_add_test(broad_trials_test SOURCES broad_trials_test.cc
                 LIBRARIES magcal_eval_support LABELS real_data)
+magcal_add_test(gravity_real_test SOURCES gravity_real_test.cc
+                LIBRARIES magcal_eval_support LABELS real_data)
 
 magcal_add_test(uncertainty_test SOURCES uncertainty_test.cc
                 LIBRARIES magcal_test_support Ceres::ceres)
@@ -94,6 +96,7 @@ magcal_add_test(solver_logging_test SOURCES solver_logging_test.cc)
 magcal_add_test(ellipsoid_test SOURCES ellipsoid_test.cc LIBRARIES Ceres::ceres)
 magcal_add_test(refine_test SOURCES refine_test.cc)
 magcal_add_test(gravity_fit_test SOURCES gravity_fit_test.cc)
+magcal_add_test(gravity_choice_test SOURCES gravity_choice_test.cc)
 magcal_add_test(gravity_fit_cost_test SOURCES gravity_fit_cost_test.cc)
 magcal_add_test(gravity_fit_crlb_test SOURCES gravity_fit_crlb_test.cc LABELS slow)
 magcal_add_test(apply_test SOURCES apply_test.cc)

@@ -6,7 +6,9 @@
 //     and orthogonal maximum-likelihood (time-weighted magcal) fits on every draw, and
 //     its mean over the draws at or below the MotionCal-like fit's;
 //   - it accepts the calibration, and the measured heading error lies within 2x of the
-//     predicted one (0.5 <= measured / predicted <= 2).
+//     predicted one (0.5 <= measured / predicted <= 2);
+//   - with the accelerometer (issue 13) its heading error is no worse than the
+//     magnitude-only fit's by more than 10 %.
 // Skips with a message when the real data is absent.
 #include <gtest/gtest.h>
 
@@ -27,24 +29,6 @@ using test_support::PeerFit;
 using test_support::RealTrial;
 
 constexpr int kDraws = 3;
-
-// The distorted trial as a log magcal_fit would read: magnetometer, accelerometer and
-// gyroscope columns with their units.
-Samples distorted_samples(const RealTrial& trial, const Distortion& distortion) {
-  Samples samples;
-  samples.raw = distortion.apply(trial.mag_uT);
-  samples.units = "uT";
-  samples.accel = trial.acc_mps2;
-  samples.accel_units = "m/s^2";
-  samples.gyro = trial.gyr_radps;
-  samples.gyro_units = "rad/s";
-  samples.time_s = trial.time_s;
-  samples.line_numbers.resize(static_cast<std::size_t>(trial.size()));
-  for (std::size_t i = 0; i < samples.line_numbers.size(); ++i) {
-    samples.line_numbers[i] = static_cast<std::int64_t>(i) + 2;
-  }
-  return samples;
-}
 
 // The orthogonal maximum-likelihood fit of |h| (magcal's own refinement) with plain
 // time weighting: what magcal did before the fit was direction-balanced.
@@ -73,7 +57,7 @@ TEST_P(BroadTrials, BeatsThePeersAndPredictsItsError) {
   for (int draw = 1; draw <= kDraws; ++draw) {
     const Distortion distortion =
         test_support::draw_distortion(static_cast<std::uint64_t>(draw));
-    const Samples samples = distorted_samples(trial, distortion);
+    const Samples samples = test_support::distorted_samples(trial, distortion);
     const FitSummary summary = fit(samples, FitOptions());
     ASSERT_TRUE(summary.ok()) << "draw " << draw << ": " << summary.message;
     const double measured =
@@ -107,6 +91,36 @@ TEST_P(BroadTrials, BeatsThePeersAndPredictsItsError) {
     motioncal_sum += motioncal_error;
   }
   EXPECT_LE(magcal_sum / kDraws, motioncal_sum / kDraws);
+}
+
+// Issue 13: with the accelerometer (the joint fit of the magnitude and the dip, used
+// where it holds) the heading error is no worse than the magnitude-only fit's by more
+// than 10 %.
+TEST_P(BroadTrials, AccelerometerNoWorseThanMagnitudeOnly) {
+  constexpr double kMaxWorseRatio = 1.10;
+  RealTrial trial;
+  const test_support::TrialLoad load = test_support::load_broad_trial(GetParam(), &trial);
+  if (load.status == test_support::TrialStatus::kAbsent) GTEST_SKIP() << load.message;
+  ASSERT_TRUE(load.ok()) << load.message;
+  for (int draw = 1; draw <= kDraws; ++draw) {
+    const Samples samples = test_support::distorted_samples(
+        trial, test_support::draw_distortion(static_cast<std::uint64_t>(draw)));
+    FitOptions magnitude_only;
+    magnitude_only.accelerometer.use = false;
+    const FitSummary with = fit(samples, FitOptions());
+    const FitSummary alone = fit(samples, magnitude_only);
+    ASSERT_TRUE(with.ok()) << with.message;
+    ASSERT_TRUE(alone.ok()) << alone.message;
+    EXPECT_TRUE(with.gravity.attempted);
+    const double joint =
+        test_support::heading_error_deg(trial, samples.raw, with.calibration);
+    const double magnitude =
+        test_support::heading_error_deg(trial, samples.raw, alone.calibration);
+    std::printf("%s draw %d: with the accelerometer %.3f deg (%s), magnitude-only %.3f\n",
+                test_support::to_string(GetParam()), draw, joint,
+                with.gravity.reason.c_str(), magnitude);
+    EXPECT_LE(joint, kMaxWorseRatio * magnitude) << "draw " << draw;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Real, BroadTrials,

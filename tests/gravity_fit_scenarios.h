@@ -31,6 +31,7 @@ inline const Eigen::Vector3d kMisalignment(0.02, -0.015, 0.03);  // rotation vec
 struct Scenario {
   Trajectory trajectory = Trajectory::kLevelVehicle;
   std::uint64_t seed = 1;
+  double max_tilt_deg = kLevelTilt;  // pitch and roll each
   double gradient_spread = 0.0;
   bool misaligned = true;
   double quantisation = 0.15;
@@ -44,7 +45,7 @@ inline Simulation simulate_scenario(const Scenario& scenario) {
                                   Eigen::Vector3d(1.15, 0.92, 0.85),
                                   Eigen::Vector3d(0.3, -0.2, 0.5), 50.0);
   options.trajectory = scenario.trajectory;
-  options.max_tilt_deg = kLevelTilt;
+  options.max_tilt_deg = scenario.max_tilt_deg;
   options.inertial = true;
   options.quantisation = scenario.quantisation;
   options.gradient_spread = scenario.gradient_spread;

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "magcal/json.h"
+#include "magcal/simulate.h"
 #include "support/files.h"
 
 namespace magcal {
@@ -430,6 +431,61 @@ TEST_F(MagcalFitTest, AccelerometerAndGyroscopeColumnsAreNamedInTheReport) {
   r = Run({Path("imu.csv").string(), "--accel-columns", "ax,ay,az"});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.err, HasSubstr("accel_columns ax,ay,az not found in the header"));
+}
+
+// A level log with acc_* and gyr_* columns: a vehicle turning in place with tilts
+// within +-25 deg (the simulator's level-vehicle trajectory, the sensor at the centre of
+// rotation) and a 2 deg misalignment between the magnetometer and the accelerometer.
+std::string LevelImuLog() {
+  SimulationOptions options;
+  options.truth = make_distortion(Eigen::Vector3d(12.0, -30.0, 45.0),
+                                  Eigen::Vector3d(1.15, 0.92, 0.85),
+                                  Eigen::Vector3d(0.3, -0.2, 0.5), 50.0);
+  options.trajectory = Trajectory::kLevelVehicle;
+  options.samples = 6000;
+  options.max_tilt_deg = 25.0;
+  options.inertial = true;
+  options.vehicle_speed_mps = 0.0;
+  options.lever_arm_m = Eigen::Vector3d::Zero();
+  options.body_R_mag =
+      Eigen::AngleAxisd(0.035, Eigen::Vector3d(1, -1, 2).normalized()).toRotationMatrix();
+  const Simulation sim = simulate(options);
+  std::string text =
+      "t_s,mag_x_uT,mag_y_uT,mag_z_uT,acc_x_mps2,acc_y_mps2,acc_z_mps2,gyr_x_radps,"
+      "gyr_y_radps,gyr_z_radps\n";
+  for (Eigen::Index i = 0; i < sim.raw.cols(); ++i) {
+    char line[256];
+    std::snprintf(
+        line, sizeof line, "%.3f,%.4f,%.4f,%.4f,%.5f,%.5f,%.5f,%.6f,%.6f,%.6f\n",
+        sim.time_s[static_cast<std::size_t>(i)], sim.raw(0, i), sim.raw(1, i),
+        sim.raw(2, i), sim.accel_mps2(0, i), sim.accel_mps2(1, i), sim.accel_mps2(2, i),
+        sim.gyro_radps(0, i), sim.gyro_radps(1, i), sim.gyro_radps(2, i));
+    text += line;
+  }
+  return text;
+}
+
+// Issue 13: magcal_fit with no flags on a log with acc_* columns uses them and says so;
+// --no-accel turns them off.
+TEST_F(MagcalFitTest, UsesTheAccelerometerColumnsAndSaysSo) {
+  Spit(Path("level.csv"), LevelImuLog());
+  RunResult r = Run({Path("level.csv").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+  EXPECT_THAT(r.out, HasSubstr("accelerometer:  used for the calibration (joint fit of "
+                               "the magnitude and the dip: ok,"));
+  EXPECT_THAT(r.out, HasSubstr("misalignment 2 deg")) << r.out;
+  r = Run({Path("level.csv").string(), "-v"});
+  EXPECT_THAT(r.out, HasSubstr("accelerometer-aided fit: ok,")) << r.out;
+  r = Run({Path("level.csv").string(), "--format", "json"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("\"format\": \"magcal-calibration/2\""));
+  EXPECT_THAT(r.out, HasSubstr("\"alignment\": "));
+  EXPECT_THAT(r.out, HasSubstr("\"used\": true"));
+  r = Run({Path("level.csv").string(), "--no-accel"});
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("accelerometer:  used"))) << r.out;
+  r = Run({Path("level.csv").string(), "--no-accel", "--format", "json"});
+  EXPECT_THAT(r.out, ::testing::Not(HasSubstr("\"alignment\": "))) << r.out;
+  EXPECT_THAT(r.out, HasSubstr("\"attempted\": false")) << r.out;
 }
 
 TEST_F(MagcalFitTest, AccelerometerFileMergedByTime) {

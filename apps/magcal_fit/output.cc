@@ -38,6 +38,29 @@ std::string line_list(const std::vector<std::int64_t>& indices,
   return out;
 }
 
+// "accelerometer:  used (joint fit of the magnitude and the dip): dip 60 deg, ..." or
+// why it was not; empty without an accelerometer or with --no-accel.
+std::string accelerometer_line(const magcal::FitSummary& summary) {
+  const magcal::FitSummary::Gravity& g = summary.gravity;
+  if (!g.attempted) return "";
+  std::string out =
+      "accelerometer:  " + std::string(g.used ? "used" : "not used") +
+      " for the calibration (joint fit of the magnitude and the dip: " + g.status + ", " +
+      std::to_string(g.static_samples) + " static samples)";
+  if (g.used) {
+    out += "\n                dip " + format("%.3g", g.dip_deg) + " deg" +
+           (g.dip_given ? " (given)" : "") + ", misalignment " +
+           format("%.2g", g.misalignment_deg) + " deg (sigma " +
+           format("%.2g", g.misalignment_sigma_deg) + "), dip chi2 " +
+           format("%.3g", g.dip_chi2) + " (limit " + format("%.3g", g.dip_chi2_limit) +
+           ")";
+  }
+  const std::string prefix = g.used ? "used: " : "not used: ";
+  const std::string why =
+      g.reason.rfind(prefix, 0) == 0 ? g.reason.substr(prefix.size()) : g.reason;
+  return out + "\n                " + why + "\n";
+}
+
 bool text_format(const FitResult& result, std::string* text, std::string*) {
   *text = write_text(result);
   return true;
@@ -116,6 +139,7 @@ std::string write_text(const FitResult& result) {
     }
     out += ")\n";
   }
+  out += accelerometer_line(summary);
   out += "weighting:      " + std::string(magcal::to_string(summary.weighting)) + " (" +
          format("%.0f", summary.effective_samples) + " effective samples)\n";
   if (summary.coverage.cells > 0) {

@@ -387,6 +387,41 @@ struct FitSummary {
 
   Coverage coverage;
 
+  // The accelerometer-aided fit (issue 13, docs/gravity.md "In fit()"): fit(const
+  // Samples&) runs the joint maximum likelihood of the magnitude and the dip (the angle
+  // between the field and gravity) on a log with an accelerometer, and keeps it when it
+  // holds (its dip residual consistent with its noise) and predicts no worse than the
+  // magnitude-only fit; the calibration then has its alignment R and dip.
+  struct Gravity {
+    bool attempted = false;  // the log had an accelerometer and it was not turned off
+    bool used = false;       // the calibration is the joint fit's
+    // The joint fit's verdict: "ok", "too few static samples", "dip inconsistent",
+    // "degenerate", "no convergence", "poorly determined", "invalid input"; "" when not
+    // attempted.
+    std::string status;
+    // Why the joint fit was used or not, one sentence.
+    std::string reason;
+    double dip_deg = 0.0;    // estimated, or the --inclination given
+    bool dip_given = false;  // FitOptions::inclination_deg fixed it
+    // Angle of R (magnetometer to accelerometer frame), degrees, and its 1-sigma RMS
+    // bound sqrt(tr Cov(r)) from the joint covariance.
+    double misalignment_deg = 0.0;
+    double misalignment_sigma_deg = 0.0;
+    // Mean squared dip residual in predicted standard deviations (1 for white noise as
+    // modelled), and the limit above which the dip term is inconsistent.
+    double dip_chi2 = 0.0;
+    double dip_chi2_limit = 0.0;
+    // Quasi-static samples of the joint fit (| |a| - g | < 0.05 m/s^2, a slow gyro).
+    std::int64_t static_samples = 0;
+    // The joint fit's predicted RMS heading error over the static samples' attitudes
+    // (level use for a level log), degrees: white noise, the time-block sandwich of its
+    // residuals and the magnitude-only fit's structured part, in quadrature; and its
+    // white-noise part.
+    double predicted_heading_error_deg = 0.0;
+    double predicted_heading_error_noise_deg = 0.0;
+  };
+  Gravity gravity;
+
   // Sentences about figures that miss a limit without a refusal: the whole-sphere heading
   // error above max_heading_error_deg (with the rotation hint); and, with
   // OnPoorQuality::kWarn, what a refusal would have said. Also appended to the message.

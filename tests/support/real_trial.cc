@@ -9,6 +9,8 @@
 #include <random>
 #include <string_view>
 
+#include "support/inertial_log.h"
+
 namespace magcal::test_support {
 namespace {
 
@@ -287,6 +289,41 @@ Calibration Distortion::truth(double field_strength_uT) const {
   calibration.field_strength = field_strength_uT;
   calibration.raw_units = calibration.field_units = "uT";
   return calibration;
+}
+
+Samples distorted_samples(const RealTrial& trial, const Distortion& distortion) {
+  return inertial_log(distortion.apply(trial.mag_uT), trial.acc_mps2, trial.gyr_radps,
+                      trial.time_s);
+}
+
+RealTrial level_part(const RealTrial& trial, double max_tilt_deg) {
+  RealTrial level;
+  level.name =
+      trial.name + " (tilt < " + std::to_string(static_cast<int>(max_tilt_deg)) + " deg)";
+  std::vector<Eigen::Index> keep;
+  const double min_up = std::cos(max_tilt_deg * 3.14159265358979323846 / 180.0);
+  for (Eigen::Index i = 0; i < trial.size(); ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    if (!trial.has_attitude[k]) continue;
+    if ((trial.body_to_enu[k] * Eigen::Vector3d::UnitZ()).z() >= min_up)
+      keep.push_back(i);
+  }
+  const auto n = static_cast<Eigen::Index>(keep.size());
+  level.acc_mps2.resize(3, n);
+  level.gyr_radps.resize(3, n);
+  level.mag_uT.resize(3, n);
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const Eigen::Index i = keep[static_cast<std::size_t>(j)];
+    const auto k = static_cast<std::size_t>(i);
+    level.time_s.push_back(trial.time_s[k]);
+    level.acc_mps2.col(j) = trial.acc_mps2.col(i);
+    level.gyr_radps.col(j) = trial.gyr_radps.col(i);
+    level.mag_uT.col(j) = trial.mag_uT.col(i);
+    level.body_to_enu.push_back(trial.body_to_enu[k]);
+    level.has_attitude.push_back(true);
+    level.movement.push_back(trial.movement[k]);
+  }
+  return level;
 }
 
 Distortion draw_distortion(std::uint64_t seed) {

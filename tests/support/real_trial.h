@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "magcal/calibration.h"
+#include "magcal/samples.h"
 #include "magcal/simulate.h"
 
 namespace magcal::test_support {
@@ -118,6 +119,15 @@ struct Distortion {
   // only directions matter to the heading metrics, so any positive value serves).
   Calibration truth(double field_strength_uT) const;
 };
+
+// The distorted trial as a log magcal_fit would read: the magnetometer after the
+// distortion (uT), the accelerometer (m/s^2) and gyroscope (rad/s) columns with their
+// units, the time, and line numbers 2, 3, ... (a header on line 1).
+Samples distorted_samples(const RealTrial& trial, const Distortion& distortion);
+
+// The samples whose optical attitude is within max_tilt_deg of level (the body's up
+// within that angle of the world's), in time order: a vehicle's attitudes.
+RealTrial level_part(const RealTrial& trial, double max_tilt_deg);
 
 // Issue 12's draw: S = Q diag(s) Q^T with s uniform in [0.8, 1.25] and Q a rotation
 // uniform over SO(3); b uniform in [-60, 60] uT per component. Deterministic for a seed

@@ -217,6 +217,45 @@ FitSummary judge_joint(FitSummary summary, const FitOptions& options) {
   return judged;
 }
 
+// A magnitude-only calibration kept because the joint fit's dip is inconsistent still
+// leaves the misalignment between the magnetometer and the accelerometer that the joint
+// fit measured: when it is beyond kSignificantMisalignmentSigmas of its sigma (inflated
+// by sqrt(dip chi2) for the inconsistency), its angle joins the predicted figures in
+// quadrature (a rotation by it turns the heading by up to that angle), and the heading
+// limit is applied again: refused (kRefuse) or a warning (kWarn). Simulated: a level
+// vehicle in a 1 % gradient with a 2 deg misalignment measured 1.92 deg against a
+// magnitude-only prediction of 0.77; the joint fit (inconsistent, chi2 1.30) saw 1.84
+// deg (sigma 0.32), and the prediction became 1.99.
+void count_unseen_misalignment(const GravityFitResult& joint, const FitOptions& options,
+                               FitSummary* summary) {
+  const FitSummary::Gravity& g = summary->gravity;
+  const double sigma = g.misalignment_sigma_deg * std::sqrt(std::max(1.0, g.dip_chi2));
+  if (!(g.misalignment_deg > kSignificantMisalignmentSigmas * sigma)) return;
+  for (double* figure : {&summary->predicted_heading_error_deg,
+                         &summary->predicted_heading_error_visited_deg,
+                         &summary->predicted_heading_error_sphere_deg}) {
+    *figure = std::hypot(*figure, g.misalignment_deg);
+  }
+  const std::string why = printf_string(
+      "the magnetometer is turned by %.2g deg (sigma %.2g) against the accelerometer, "
+      "which the magnitude-only calibration cannot correct (the joint fit that would is "
+      "inconsistent: %s): predicted heading error %.2g deg RMS with it",
+      g.misalignment_deg, sigma, joint.message.c_str(),
+      summary->predicted_heading_error_deg);
+  if (summary->predicted_heading_error_deg <= options.max_heading_error_deg) {
+    summary->gravity.reason += "; " + why;
+    return;
+  }
+  if (options.on_poor_quality == OnPoorQuality::kRefuse) {
+    summary->status = FitStatus::kHeadingErrorTooLarge;
+    summary->message =
+        why + printf_string(", above the %.2g deg limit", options.max_heading_error_deg);
+    return;
+  }
+  summary->warnings.push_back(why);
+  summary->message += "; warning: " + why;
+}
+
 GravityFitOptions joint_options(const FitOptions& options) {
   GravityFitOptions joint;
   if (options.inclination_deg) joint.known_inclination_deg = *options.inclination_deg;
@@ -271,6 +310,9 @@ FitSummary choose_with_gravity(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
     gravity.reason = "not used: " + joint.message;
     if (!magnitude_only.ok()) {
       magnitude_only.message += "; the accelerometer-aided fit: " + joint.message;
+    }
+    if (magnitude_only.ok() && joint.status == GravityFitStatus::kInconsistent) {
+      count_unseen_misalignment(joint, options, &magnitude_only);
     }
     return magnitude_only;
   }

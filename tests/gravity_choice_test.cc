@@ -143,6 +143,42 @@ TEST(GravityChoice, FallsBackAndSaysWhy) {
   }
 }
 
+// A level vehicle (0.2 m/s) crossing a field that varies with position, with and
+// without a 2 deg misalignment: never a confident wrong answer (accepted only with the
+// measured heading error within 2x the prediction), and where the dip is inconsistent
+// the summary names the field's variation. At 1 % the magnitude-only fit is kept, and
+// the misalignment the inconsistent joint fit saw counts in its prediction (without it,
+// 1.92 deg measured against 0.77 predicted); at 3 % both refuse.
+TEST(GravityChoice, FieldVaryingWithPositionNeverConfidentlyWrong) {
+  for (const double gradient : {0.005, 0.01, 0.03}) {
+    for (const bool misaligned : {false, true}) {
+      Scenario scenario = turning_in_place(7);
+      scenario.speed_mps = 0.2;
+      scenario.gradient_spread = gradient;
+      scenario.misaligned = misaligned;
+      const BothFits fits = both_fits(scenario);
+      const FitSummary& summary = fits.with;
+      const FitSummary::Gravity& g = summary.gravity;
+      const double measured = heading_error_deg(fits.sim, summary.calibration);
+      std::printf(
+          "gradient %.3f, misaligned %d: %s, %.3f deg (predicted %.3f); joint %s, "
+          "misalignment %.2f deg (sigma %.2f), chi2 %.2f\n",
+          gradient, misaligned, summary.ok() ? "accepted" : "refused", measured,
+          summary.predicted_heading_error_deg, g.status.c_str(), g.misalignment_deg,
+          g.misalignment_sigma_deg, g.dip_chi2);
+      if (summary.ok()) EXPECT_LE(measured, 2.0 * summary.predicted_heading_error_deg);
+      if (g.status == "dip inconsistent") {
+        EXPECT_NE(g.reason.find("a field varying with position"), std::string::npos)
+            << g.reason;
+      }
+      if (gradient >= 0.03) {
+        EXPECT_FALSE(summary.ok());
+        EXPECT_EQ(g.status, "dip inconsistent");
+      }
+    }
+  }
+}
+
 TEST(GravityChoice, AccelerometerUnits) {
   Eigen::Matrix3Xd accel(3, 3);
   accel << 0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0;

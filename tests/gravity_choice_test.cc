@@ -179,6 +179,35 @@ TEST(GravityChoice, FieldVaryingWithPositionNeverConfidentlyWrong) {
   }
 }
 
+// Issue 12's model error on the level log (turning in place, 2 deg misalignment): a
+// disturbance correlated in time (1 % of the field), an offset drift (1.6 uT over the
+// log), a dwell (70 % of the samples at 5 attitudes). With the accelerometer the answer
+// is never confidently wrong: accepted only with the measured heading error within 2x
+// the prediction (measured: the disturbance and the drift refused, the joint dip
+// inconsistent; the dwell accepted at 0.06-0.18 deg, predicted 0.12-0.15), while the
+// magnitude-only fit accepts the dwell at 2.6-2.8 deg against 1.1-1.5 predicted (the
+// misalignment it cannot see).
+TEST(GravityChoice, ModelErrorNeverConfidentlyWrong) {
+  for (int kind = 0; kind < 3; ++kind) {
+    for (const std::uint64_t seed : {1, 2}) {
+      Scenario scenario = turning_in_place(seed);
+      if (kind == 0) scenario.disturbance_rms = 0.01;
+      if (kind == 1) scenario.offset_drift = Eigen::Vector3d(1.0, -1.0, 0.5);
+      if (kind == 2) scenario.dwell_fraction = 0.7;
+      const BothFits fits = both_fits(scenario);
+      const double measured = heading_error_deg(fits.sim, fits.with.calibration);
+      std::printf("model error %d, seed %llu: %s, %.3f deg (predicted %.3f); joint %s\n",
+                  kind, static_cast<unsigned long long>(seed),
+                  fits.with.ok() ? "accepted" : "refused", measured,
+                  fits.with.predicted_heading_error_deg,
+                  fits.with.gravity.status.c_str());
+      if (fits.with.ok()) {
+        EXPECT_LE(measured, 2.0 * fits.with.predicted_heading_error_deg) << kind;
+      }
+    }
+  }
+}
+
 TEST(GravityChoice, AccelerometerUnits) {
   Eigen::Matrix3Xd accel(3, 3);
   accel << 0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0;

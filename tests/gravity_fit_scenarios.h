@@ -37,6 +37,10 @@ struct Scenario {
   double quantisation = 0.15;
   double speed_mps = 0.5;
   Eigen::Vector3d lever_arm_m = Eigen::Vector3d(0.10, 0.05, 0.02);  // the simulator's
+  // Issue 12's model error (SimulationOptions): none by default.
+  double disturbance_rms = 0.0;
+  Eigen::Vector3d offset_drift = Eigen::Vector3d::Zero();
+  double dwell_fraction = 0.0;
 };
 
 inline Simulation simulate_scenario(const Scenario& scenario) {
@@ -54,6 +58,9 @@ inline Simulation simulate_scenario(const Scenario& scenario) {
   // turning is never quasi-static (its down is off by 6 deg in the median sample).
   options.vehicle_speed_mps = scenario.speed_mps;
   options.lever_arm_m = scenario.lever_arm_m;
+  options.disturbance_rms = scenario.disturbance_rms;
+  options.offset_drift = scenario.offset_drift;
+  options.dwell_fraction = scenario.dwell_fraction;
   if (scenario.misaligned) {
     options.body_R_mag =
         Eigen::AngleAxisd(kMisalignment.norm(), kMisalignment.normalized())

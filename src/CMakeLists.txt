@@ -29,6 +29,7 @@ add_library(magcal
   fit_options.cc
   fit_summary.cc
   model_selection.cc
+  nonlinearity_guard.cc
   acceptance.cc
   saturation.cc
   printf_string.cc

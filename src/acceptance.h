@@ -22,10 +22,13 @@ bool check_calibration(FitSummary* summary);
 //   2. kIllConditioned: a sphere or diagonal model with no larger model to measure its
 //      model error against (has_reference false);
 //   3. kNoConvergence: the uncertainty is not finite;
-//   4. kIllConditioned: coverage below options.min_coverage;
-//   5. kHeadingErrorTooLarge: predicted heading error above options.max_heading_error_deg
+//   4. kIllConditioned: the nonlinearity guard ran (summary.stability_checked) and the
+//      refits differ by more than options.stability.max_refit_ratio times what the
+//      uncertainty predicts, or one did not converge (nonlinearity_guard.h);
+//   5. kIllConditioned: coverage below options.min_coverage;
+//   6. kHeadingErrorTooLarge: predicted heading error above options.max_heading_error_deg
 //      (said to be the model's when its model error exceeds its noise part).
-// 4 and 5 judge a usable fit's quality: with OnPoorQuality::kWarn they are the warnings
+// 4 to 6 judge a usable fit's quality: with OnPoorQuality::kWarn they are the warnings
 // of a kOk summary instead (FitSummary::warnings, also appended to the message).
 // Otherwise kOk with a one-line message.
 FitSummary accept(FitSummary summary, const ModelFit& chosen, bool has_reference,

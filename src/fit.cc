@@ -19,6 +19,7 @@
 #include "heading_error.h"
 #include "heading_setup.h"
 #include "model_selection.h"
+#include "nonlinearity_guard.h"
 #include "printf_string.h"
 #include "saturation.h"
 #include "uncertainty.h"
@@ -289,6 +290,14 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   const bool has_reference =
       chosen.conditioned &&
       assess_uncertainty(raw, chosen, candidates, setup, options, &summary);
+  if (has_reference && internal::should_check_stability(chosen, options)) {
+    const internal::StabilityCheck check = internal::check_stability(
+        raw, chosen, candidates.loss_scale, options, setup.context());
+    summary.stability_checked = check.checked;
+    summary.refit_difference_deg = check.refit_difference_deg;
+    summary.refit_predicted_deg = check.predicted_difference_deg;
+    summary.refit_ratio = check.ratio;
+  }
   return internal::accept(std::move(summary), chosen, has_reference, options);
 }
 

@@ -179,6 +179,22 @@ bool UncertaintyOptions::Validate(std::string* error) const {
   return true;
 }
 
+bool StabilityOptions::Validate(std::string* error) const {
+  auto fail = [error](const char* why) {
+    if (error != nullptr) *error = why;
+    return false;
+  };
+  if (!(max_refit_ratio >= 0.0) || !std::isfinite(max_refit_ratio)) {
+    return fail("max_refit_ratio must be a finite number >= 0");
+  }
+  if (!(check_below_reciprocal_condition >= 0.0 &&
+        check_below_reciprocal_condition <= 1.0)) {
+    return fail("check_below_reciprocal_condition must be between 0 and 1");
+  }
+  if (max_refit_samples < 10) return fail("max_refit_samples must be at least 10");
+  return true;
+}
+
 bool AccelerometerOptions::Validate(std::string* error) const {
   auto fail = [error](const char* why) {
     if (error != nullptr) *error = why;
@@ -251,6 +267,7 @@ bool FitOptions::Validate(std::string* error) const {
   }
   if (!balance.Validate(&why)) return fail("balance." + why);
   if (!uncertainty.Validate(&why)) return fail("uncertainty." + why);
+  if (!stability.Validate(&why)) return fail("stability." + why);
   if (!accelerometer.Validate(&why)) return fail("accelerometer." + why);
   if (inclination_deg.has_value() &&
       !(*inclination_deg >= -90.0 && *inclination_deg <= 90.0)) {

@@ -43,6 +43,12 @@ std::string FitSummary::BriefReport() const {
       to_string(weighting), effective_samples, white_noise_sigma, structured_residual,
       time_correlated_structure ? ", correlated in time" : "",
       repeatable_structure ? ", repeatable over directions" : "");
+  if (stability_checked) {
+    out << internal::printf_string(
+        "stability: refits on halves differ by %.3g deg, %.3g deg predicted (ratio "
+        "%.3g)\n",
+        refit_difference_deg, refit_predicted_deg, refit_ratio);
+  }
   out << internal::printf_string("coverage: %.0f %% of %d cells",
                                  100.0 * coverage.fraction, coverage.cells);
   if (!coverage.hints.empty()) out << " (" << coverage.hints.front() << ")";

@@ -295,6 +295,12 @@ void write_uncertainty(const FitSummary& summary, OrderedJson* f) {
   gravity["predicted_heading_error_noise_deg"] =
       number(g.predicted_heading_error_noise_deg);
   (*f)["gravity"] = gravity;
+  OrderedJson stability;
+  stability["checked"] = summary.stability_checked;
+  stability["refit_difference_deg"] = number(summary.refit_difference_deg);
+  stability["refit_predicted_deg"] = number(summary.refit_predicted_deg);
+  stability["refit_ratio"] = number(summary.refit_ratio);
+  (*f)["stability"] = stability;
 }
 
 }  // namespace

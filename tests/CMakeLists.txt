@@ -54,6 +54,7 @@ magcal_add_test(real_trial_test SOURCES real_trial_test.cc
                 LIBRARIES magcal_eval_support LABELS real_data)
 magcal_add_test(verdict_stability_test SOURCES verdict_stability_test.cc)
 magcal_add_test(model_error_scenarios_test SOURCES model_error_scenarios_test.cc)
+magcal_add_test(nonlinearity_guard_test SOURCES nonlinearity_guard_test.cc)
 magcal_add_test(broad_trials_test SOURCES broad_trials_test.cc
                 LIBRARIES magcal_eval_support LABELS real_data)
 magcal_add_test(gravity_real_test SOURCES gravity_real_test.cc

@@ -57,6 +57,7 @@ struct Flags {
   std::string loss = "huber";
   double max_heading_error_deg = magcal::FitOptions().max_heading_error_deg;
   double min_coverage_percent = 100.0 * magcal::FitOptions().min_coverage;
+  double max_refit_ratio = magcal::FitOptions().stability.max_refit_ratio;
   std::string weighting = magcal::to_string(magcal::FitOptions().weighting);
   std::optional<double> inclination_deg;
   bool no_accel = false;  // --no-accel: the log's accelerometer is not used
@@ -74,7 +75,7 @@ constexpr const char* kFitOnlyFlags[] = {
     "--plot",         "--format",    "--model",
     "--loss",         "--field",     "--max-heading-error",
     "--min-coverage", "--weighting", "--inclination",
-    "--no-accel",     "--force"};
+    "--no-accel",     "--force",     "--max-refit-ratio"};
 
 struct Config {
   magcal::ReadOptions read;
@@ -87,6 +88,7 @@ std::string name_the_flag(const std::string& why) {
   return magcal_apps::name_the_flag(why,
                                     {{"max_heading_error_deg", "--max-heading-error"},
                                      {"min_coverage", "--min-coverage"},
+                                     {"stability.max_refit_ratio", "--max-refit-ratio"},
                                      {"inclination_deg", "--inclination"},
                                      {"field_strength", "--field"},
                                      {"max_samples", "--max-samples"},
@@ -152,6 +154,7 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
     return false;
   }
   config->fit.min_coverage = flags.min_coverage_percent / 100.0;
+  config->fit.stability.max_refit_ratio = flags.max_refit_ratio;
   if (!magcal::parse_weighting(flags.weighting, &config->fit.weighting)) {
     *error =
         "--weighting: unknown weighting '" + flags.weighting + "' (balanced or time)";
@@ -381,6 +384,10 @@ int main(int argc, char** argv) {
   app.add_option("--min-coverage", flags.min_coverage_percent,
                  "Also refuse when fewer than this percentage of the sphere's direction "
                  "cells hold samples (default 0: the heading error decides)");
+  app.add_option("--max-refit-ratio", flags.max_refit_ratio,
+                 "Refuse (exit 2) as unstable when refits on halves of the data differ "
+                 "by more than this many predicted standard deviations per parameter "
+                 "(default 3; 0: no check)");
   app.add_option("--weighting", flags.weighting,
                  "balanced (default: each region of field directions counts about "
                  "equally) or time (every sample equally)");

@@ -139,6 +139,12 @@ std::string write_text(const FitResult& result) {
     }
     out += ")\n";
   }
+  if (summary.stability_checked) {
+    out += "stability:      refits on halves differ by " +
+           format("%.3g", summary.refit_difference_deg) + " deg (" +
+           format("%.3g", summary.refit_predicted_deg) + " deg predicted, ratio " +
+           format("%.3g", summary.refit_ratio) + ")\n";
+  }
   out += accelerometer_line(summary);
   out += "weighting:      " + std::string(magcal::to_string(summary.weighting)) + " (" +
          format("%.0f", summary.effective_samples) + " effective samples)\n";

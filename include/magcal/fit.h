@@ -165,6 +165,34 @@ struct UncertaintyOptions {
   bool Validate(std::string* error) const;
 };
 
+// The nonlinearity guard (docs/bound.md, "Nonlinearity guard"): where the data leave the
+// fit weakly determined, the chosen model is refitted on two interleaved subsets of the
+// samples, and the refits' parameter difference is compared with the covariance the
+// first-order uncertainty predicts for it (FitSummary::refit_ratio).
+struct StabilityOptions {
+  // Refuse (kIllConditioned) when the refits differ by more than this many of their
+  // predicted standard deviations per free parameter (FitSummary::refit_ratio). 3: where
+  // the first-order uncertainty holds it is the root of a chi-square of k = 4-9 degrees
+  // of freedom over k (at most 1.55 in 80 fits of the stability suites' motions), above
+  // 3 with probability 3e-7 (k = 4); a spread 10 times the predicted one gives 4.4-15.
+  double max_refit_ratio = 3.0;
+  // The check runs when the reciprocal condition of the chosen model's information
+  // (lambda_min / lambda_max after scaling each parameter to unit information: how
+  // correlated the parameters are) is below this. 0.1: data covering the sphere give
+  // 0.4 and leave no parameter combination weakly determined (the first-order
+  // uncertainty is checked there by the Cramer-Rao suites); the upper hemisphere gives
+  // 0.025, a flat sweep or a cap 1e-4. 1: always.
+  double check_below_reciprocal_condition = 0.1;
+  // Samples in each subset, at most (evenly spaced through the log). 1000: the refits
+  // start from the fit and take a few milliseconds; a subset of that size is as
+  // determined as a log of 2000, so the check stays close to the fit it judges.
+  std::int64_t max_refit_samples = 1000;
+
+  // True when max_refit_ratio >= 0, the reciprocal condition in [0, 1] and
+  // max_refit_samples >= 10.
+  bool Validate(std::string* error) const;
+};
+
 // Static samples of an accelerometer, whose reading is the vertical (FitSummary's
 // heading figures; docs/bound.md, "Predicted heading error").
 struct AccelerometerOptions {
@@ -233,6 +261,8 @@ struct FitOptions {
   BalanceOptions balance;
   // How the prediction takes in the residual's structure.
   UncertaintyOptions uncertainty;
+  // The nonlinearity guard's threshold and cost.
+  StabilityOptions stability;
   // The field's inclination (dip) below the horizon where the device is used, degrees
   // in [-90, 90], e.g. from the World Magnetic Model: it turns the field-direction error
   // into compass heading error where the vertical of a sample is unknown. Unset: from
@@ -270,7 +300,8 @@ enum class FitStatus {
                           // values no magnetometer reads (non-finite, out of range)
   kNotEllipsoid,          // the fitted quadric is not an ellipsoid
   kNoConvergence,         // the refinement failed or produced non-finite numbers
-  kIllConditioned,        // the data cannot pin down the model's parameters
+  kIllConditioned,        // the data cannot pin down the model's parameters (also an
+                          // unstable fit, StabilityOptions)
   kHeadingErrorTooLarge,  // predicted heading error above max_heading_error_deg
 };
 
@@ -384,6 +415,17 @@ struct FitSummary {
   // largest larger model the data pin down (symmetric, else diagonal), less what noise
   // explains of it (docs/bound.md), in degrees of field direction. 0 for symmetric.
   double model_error_deg = 0.0;
+
+  // The nonlinearity guard (StabilityOptions): whether it ran (the data left the fit
+  // weakly determined); the RMS heading difference over the attitudes of use between the
+  // chosen model refitted on two interleaved subsets and what the first-order uncertainty
+  // predicts for it (degrees); the ratio: their parameter difference in its predicted
+  // standard deviations per free parameter (about 1; infinity when a refit failed). Above
+  // max_refit_ratio the fit is unstable and its predicted heading error does not hold.
+  bool stability_checked = false;
+  double refit_difference_deg = 0.0;
+  double refit_predicted_deg = 0.0;
+  double refit_ratio = 0.0;
 
   Coverage coverage;
 

@@ -32,6 +32,28 @@ std::string refusal_hint(const FitSummary& summary) {
   return "turn the sensor through more orientations";
 }
 
+// The nonlinearity guard's refusal (nonlinearity_guard.h): what the refits showed, and
+// what to do. More data of the same motion do not help as surely as other orientations:
+// the coverage's hint, or that.
+std::string unstable(const FitSummary& summary, const FitOptions& options) {
+  const double coverage_percent = 100.0 * summary.coverage.fraction;
+  const std::string rotate = summary.coverage.hints.empty()
+                                 ? "turn the sensor through more orientations"
+                                 : summary.coverage.hints.front();
+  if (!std::isfinite(summary.refit_difference_deg)) {
+    return printf_string(
+        "a refit on half of the data did not converge: the fit is unstable (coverage "
+        "%.0f %%): %s",
+        coverage_percent, rotate.c_str());
+  }
+  return printf_string(
+      "refits on halves of the data differ by %.2g deg RMS in heading where the "
+      "uncertainty predicts %.2g deg (%.2g of its standard deviations per parameter, "
+      "more than %.2g): the fit is unstable (coverage %.0f %%): %s",
+      summary.refit_difference_deg, summary.refit_predicted_deg, summary.refit_ratio,
+      options.stability.max_refit_ratio, coverage_percent, rotate.c_str());
+}
+
 }  // namespace
 
 bool check_calibration(FitSummary* summary) {
@@ -81,25 +103,8 @@ FitSummary accept(FitSummary summary, const ModelFit& chosen, bool has_reference
   if (summary.stability_checked &&
       !(summary.refit_ratio <= options.stability.max_refit_ratio)) {
     // The nonlinearity guard first: when the fit is unstable, every figure below is first
-    // order in an error that is not small. More data of the same motion do not help as
-    // surely as other orientations: the coverage's hint, or that.
-    const std::string rotate = summary.coverage.hints.empty()
-                                   ? "turn the sensor through more orientations"
-                                   : summary.coverage.hints.front();
-    poor.emplace_back(
-        FitStatus::kIllConditioned,
-        std::isfinite(summary.refit_difference_deg)
-            ? printf_string(
-                  "refits on halves of the data differ by %.2g deg RMS in "
-                  "heading where the uncertainty predicts %.2g deg (%.2g of its "
-                  "standard deviations per parameter, more than %.2g): the fit "
-                  "is unstable (coverage %.0f %%): %s",
-                  summary.refit_difference_deg, summary.refit_predicted_deg,
-                  summary.refit_ratio, options.stability.max_refit_ratio,
-                  coverage_percent, rotate.c_str())
-            : printf_string("a refit on half of the data did not converge: the fit is "
-                            "unstable (coverage %.0f %%): %s",
-                            coverage_percent, rotate.c_str()));
+    // order in an error that is not small.
+    poor.emplace_back(FitStatus::kIllConditioned, unstable(summary, options));
   }
   if (summary.coverage.fraction < options.min_coverage) {
     poor.emplace_back(

@@ -18,6 +18,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include "algebraic_fit.h"
 #include "direction_balance.h"
@@ -58,12 +59,13 @@ struct Tally {
   int accepted = 0;
   int checked = 0;
   int flagged = 0;
-  double min_ratio = 1e300;
+  double min_ratio = 0.0;  // over the checked draws (0 when none)
   double max_ratio = 0.0;
 };
 
 Tally tally(Trajectory trajectory, double outlier_fraction, const FitOptions& options) {
   Tally t;
+  t.min_ratio = std::numeric_limits<double>::infinity();
   for (int draw = 1; draw <= kDraws; ++draw) {
     SimulationOptions simulation = motion(trajectory, static_cast<std::uint64_t>(draw));
     simulation.outlier_fraction = outlier_fraction;
@@ -71,9 +73,11 @@ Tally tally(Trajectory trajectory, double outlier_fraction, const FitOptions& op
     t.accepted += summary.ok() ? 1 : 0;
     t.checked += summary.stability_checked ? 1 : 0;
     t.flagged += flagged(summary, options) ? 1 : 0;
-    if (summary.stability_checked)
-      t.max_ratio = std::max(t.max_ratio, summary.refit_ratio);
+    if (!summary.stability_checked) continue;
+    t.min_ratio = std::min(t.min_ratio, summary.refit_ratio);
+    t.max_ratio = std::max(t.max_ratio, summary.refit_ratio);
   }
+  if (t.checked == 0) t.min_ratio = 0.0;
   std::printf("%s: accepted %d, checked %d, flagged %d, ratio %.2f-%.2f\n",
               to_string(trajectory), t.accepted, t.checked, t.flagged, t.min_ratio,
               t.max_ratio);

@@ -291,8 +291,8 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
       chosen.conditioned &&
       assess_uncertainty(raw, chosen, candidates, setup, options, &summary);
   if (has_reference && internal::should_check_stability(chosen, options)) {
-    const internal::StabilityCheck check = internal::check_stability(
-        raw, chosen, candidates.loss_scale, options, setup.context());
+    const internal::StabilityCheck check =
+        internal::check_stability(raw, chosen, candidates.loss_scale, options);
     summary.stability_checked = check.checked;
     summary.refit_difference_deg = check.refit_difference_deg;
     summary.refit_predicted_deg = check.predicted_difference_deg;

@@ -46,7 +46,7 @@ bool should_check_stability(const ModelFit& chosen, const FitOptions& options) {
 
 StabilityCheck check_stability(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                                const ModelFit& chosen, double loss_scale,
-                               const FitOptions& options, const HeadingContext& context) {
+                               const FitOptions& options) {
   StabilityCheck check;
   const Eigen::Index n = raw.cols();
   // Every step-th sample, alternately into subset a and b.
@@ -82,12 +82,8 @@ StabilityCheck check_stability(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   const double total = chosen.weights.sum();
   const Matrix9d predicted = chosen.theta_covariance * (total / subsets[0].weights.sum() +
                                                         total / subsets[1].weights.sum());
-  HeadingErrorInputs inputs;
-  inputs.ellipsoid = chosen.ellipsoid;
-  inputs.directions = &chosen.directions;
-  inputs.context = context;
-  inputs.covariance = predicted;
-  check.predicted_difference_deg = predict_heading_error(inputs).use_deg;
+  check.predicted_difference_deg =
+      predict_heading_error(chosen.heading_forms, predicted).use_deg;
   if (!check.converged) {
     check.refit_difference_deg = check.ratio = std::numeric_limits<double>::infinity();
     return check;
@@ -95,8 +91,9 @@ StabilityCheck check_stability(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   const Vector9d difference =
       theta_from(subsets[0].refit.ellipsoid.centre, subsets[0].refit.ellipsoid.shape) -
       theta_from(subsets[1].refit.ellipsoid.centre, subsets[1].refit.ellipsoid.shape);
-  inputs.covariance = difference * difference.transpose();
-  check.refit_difference_deg = predict_heading_error(inputs).use_deg;
+  check.refit_difference_deg =
+      predict_heading_error(chosen.heading_forms, difference * difference.transpose())
+          .use_deg;
   check.ratio = normalised_distance(difference, predicted);
   return check;
 }

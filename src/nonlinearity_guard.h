@@ -23,7 +23,6 @@
 #include <Eigen/Core>
 #include <cstdint>
 
-#include "heading_error.h"
 #include "magcal/fit.h"
 #include "model_selection.h"
 
@@ -43,14 +42,14 @@ struct StabilityCheck {
 // options.stability.check_below_reciprocal_condition (StabilityOptions).
 bool should_check_stability(const ModelFit& chosen, const FitOptions& options);
 
-// Refits `chosen` (conditioned, with its theta_covariance and weights) on two interleaved
-// subsets of `raw` of at most options.stability.max_refit_samples each, with the fit's
-// loss at `loss_scale` (raw units), and compares their difference with the prediction.
-// Not checked (checked false) when `raw` has fewer than 2 (k + 1) samples for a model of
-// k parameters.
+// Refits `chosen` (conditioned, with its theta_covariance, heading_forms and weights) on
+// two interleaved subsets of `raw` of at most options.stability.max_refit_samples each,
+// with the fit's loss at `loss_scale` (raw units), and compares their difference with the
+// prediction. Not checked (checked false) when `raw` has fewer than 2 (k + 1) samples for
+// a model of k parameters.
 StabilityCheck check_stability(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                                const ModelFit& chosen, double loss_scale,
-                               const FitOptions& options, const HeadingContext& context);
+                               const FitOptions& options);
 
 }  // namespace magcal::internal
 

@@ -187,10 +187,10 @@ TEST(NonlinearityGuard, FlagsAnUncertaintyThatDoesNotDescribeTheFit) {
     ASSERT_TRUE(cap.fit.ok && cap.fit.conditioned) << "draw " << draw;
     ASSERT_TRUE(internal::should_check_stability(cap.fit, options));
     const internal::StabilityCheck honest =
-        internal::check_stability(cap.raw, cap.fit, cap.loss_scale, options, context);
+        internal::check_stability(cap.raw, cap.fit, cap.loss_scale, options);
     cap.fit.theta_covariance /= 100.0;  // the spread stated 10 times too small
     const internal::StabilityCheck understated =
-        internal::check_stability(cap.raw, cap.fit, cap.loss_scale, options, context);
+        internal::check_stability(cap.raw, cap.fit, cap.loss_scale, options);
     std::printf("draw %2d: ratio %.2f (%.3g against %.3g deg), understated %.2f\n", draw,
                 honest.ratio, honest.refit_difference_deg,
                 honest.predicted_difference_deg, understated.ratio);

@@ -97,6 +97,29 @@ bool parse_weighting(const std::string& text, Weighting* weighting) {
   return false;
 }
 
+const char* to_string(AttitudesOfUse attitudes) {
+  switch (attitudes) {
+    case AttitudesOfUse::kAuto:
+      return "auto";
+    case AttitudesOfUse::kLevel:
+      return "level";
+    case AttitudesOfUse::kAny:
+      return "any";
+  }
+  return "unknown";
+}
+
+bool parse_attitudes(const std::string& text, AttitudesOfUse* attitudes) {
+  for (AttitudesOfUse candidate :
+       {AttitudesOfUse::kAuto, AttitudesOfUse::kLevel, AttitudesOfUse::kAny}) {
+    if (text == to_string(candidate)) {
+      *attitudes = candidate;
+      return true;
+    }
+  }
+  return false;
+}
+
 const char* to_string(FitSummary::HeadingEnvelope envelope) {
   switch (envelope) {
     case FitSummary::HeadingEnvelope::kVertical:
@@ -151,14 +174,15 @@ bool RobustOptions::Validate(std::string* error) const {
   return true;
 }
 
-
 bool BalanceOptions::Validate(std::string* error) const {
   auto fail = [error](const char* why) {
     if (error != nullptr) *error = why;
     return false;
   };
-  if (!(cells >= 1 && cells <= 1000000)) return fail("cells must be between 1 and 1000000");
-  if (!(cap >= 1.0) || !std::isfinite(cap)) return fail("cap must be a finite number >= 1");
+  if (!(cells >= 1 && cells <= 1000000))
+    return fail("cells must be between 1 and 1000000");
+  if (!(cap >= 1.0) || !std::isfinite(cap))
+    return fail("cap must be a finite number >= 1");
   if (!(min_median_count >= 1.0) || !std::isfinite(min_median_count)) {
     return fail("min_median_count must be a finite number >= 1");
   }
@@ -264,6 +288,14 @@ bool FitOptions::Validate(std::string* error) const {
       break;
     default:
       return fail("weighting: unknown value");
+  }
+  switch (attitudes) {
+    case AttitudesOfUse::kAuto:
+    case AttitudesOfUse::kLevel:
+    case AttitudesOfUse::kAny:
+      break;
+    default:
+      return fail("attitudes: unknown value");
   }
   if (!balance.Validate(&why)) return fail("balance." + why);
   if (!uncertainty.Validate(&why)) return fail("uncertainty." + why);

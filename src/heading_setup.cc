@@ -34,14 +34,16 @@ Eigen::Vector3d calibrated_direction(const Eigen::Matrix3d& shape_inverse,
 // is visited, and no direction comes within kSweepHoleDeg of the axis on the band's side
 // (a cap or a hemisphere has directions there). A sweep whose field comes close to its
 // axis (inclination 60 deg with +-20 deg of pitch and roll: within 2 deg) is not told
-// from a cap this way; an accelerometer tells its verticals. The axis is the direction
-// the directions spread least along about their mean, signed towards the band.
+// from a cap this way; an accelerometer tells its verticals, or the user
+// (AttitudesOfUse::kLevel, which skips the hole test). The axis is the direction the
+// directions spread least along about their mean, signed towards the band.
 constexpr double kSweepHoleDeg = 15.0;
 constexpr int kSweepSectors = 12;
 
+// With `hole` false (AttitudesOfUse::kLevel) directions near the axis are allowed.
 std::optional<Eigen::Vector3d> band_axis(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                                          const Ellipsoid& start,
-                                         const Coverage& start_coverage) {
+                                         const Coverage& start_coverage, bool hole_test) {
   if (start_coverage.single_axis) return start_coverage.rotation_axis.normalized();
   if (raw.cols() < kSweepSectors) return std::nullopt;
   const Eigen::Matrix3d shape_inverse = start.shape.inverse();
@@ -62,7 +64,7 @@ std::optional<Eigen::Vector3d> band_axis(const Eigen::Ref<const Eigen::Matrix3Xd
   for (Eigen::Index i = 0; i < directions.cols(); ++i) {
     const Eigen::Vector3d u = directions.col(i);
     if (!u.allFinite()) continue;
-    if (u.dot(axis) > hole) return std::nullopt;  // at the axis: a cap, not a band
+    if (hole_test && u.dot(axis) > hole) return std::nullopt;  // a cap, not a band
     const double azimuth = std::atan2(u.dot(b), u.dot(a)) + kPi;
     const int sector = std::min(kSweepSectors - 1,
                                 static_cast<int>(azimuth / (2.0 * kPi) * kSweepSectors));
@@ -79,11 +81,21 @@ std::optional<Eigen::Vector3d> band_axis(const Eigen::Ref<const Eigen::Matrix3Xd
 HeadingSetup::HeadingSetup(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                            const Ellipsoid& start, const Coverage& start_coverage,
                            const InertialSamples& inertial, const FitOptions& options) {
-  if (inertial.accel != nullptr && inertial.accel->cols() == raw.cols()) {
+  const AttitudesOfUse attitudes = options.attitudes;
+  if (attitudes != AttitudesOfUse::kAny && inertial.accel != nullptr &&
+      inertial.accel->cols() == raw.cols()) {
     use_accelerometer(raw, start, inertial, options);
   }
   const std::optional<Eigen::Vector3d> axis =
-      verticals_.cols() == 0 ? band_axis(raw, start, start_coverage) : std::nullopt;
+      verticals_.cols() == 0 && attitudes != AttitudesOfUse::kAny
+          ? band_axis(raw, start, start_coverage, attitudes != AttitudesOfUse::kLevel)
+          : std::nullopt;
+  if (attitudes == AttitudesOfUse::kLevel && verticals_.cols() == 0 && !axis &&
+      warning_.empty()) {
+    warning_ =
+        "--attitudes level: the log did not turn all round one axis, so the heading "
+        "figures are over every attitude";
+  }
   if (axis) {
     // A sweep about one axis: its axis is the vertical, and the directions' component
     // along it is the sine of the inclination.

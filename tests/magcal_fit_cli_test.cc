@@ -234,6 +234,8 @@ TEST_F(MagcalFitTest, BadUsageExitsThree) {
                                              {good, "--format", "xml"},
                                              {good, "--model", "cube"},
                                              {good, "--loss", "l3"},
+                                             {good, "--weighting", "heavy"},
+                                             {good, "--attitudes", "sideways"},
                                              {good, "--columns", "1,2"},
                                              {good, "--columns", "a,2,3"},
                                              {good, "--field", "-5"},

@@ -54,14 +54,14 @@ struct Verdicts {
 };
 
 // 20 draws of 800 samples with 2 % noise.
-Verdicts run(SimulationOptions options) {
+Verdicts run(SimulationOptions options, const FitOptions& fit_options = FitOptions()) {
   options.samples = 800;
   options.noise_sigma = 0.02 * options.truth.field_strength;
   Verdicts verdicts;
   for (int draw = 1; draw <= 20; ++draw) {
     options.seed = static_cast<std::uint64_t>(draw);
     const Simulation simulation = simulate(options);
-    const FitSummary summary = fit(simulation.raw, FitOptions());
+    const FitSummary summary = fit(simulation.raw, fit_options);
     if (!summary.ok()) {
       ++verdicts.refused;
       continue;
@@ -97,6 +97,21 @@ TEST(VerdictStability, FlatSweepIsAccepted) {
   options.max_tilt_deg = 20.0;
   options.inclination_deg = 40.0;
   const Verdicts verdicts = run(options);
+  EXPECT_GE(verdicts.accepted, 19);
+  expect_honest(verdicts);
+}
+
+TEST(VerdictStability, FlatSweepAtInclination60IsAcceptedWhenUsedLevel) {
+  // At inclination 60 deg (mid-latitude Europe) the field comes within a few degrees of
+  // the yaw axis at +-20 deg of pitch and roll: the directions fill a cone about it, like
+  // a cap, and without an accelerometer the verdict is over every attitude. A vehicle's
+  // user says how it is used (--attitudes level).
+  SimulationOptions options = motion(Trajectory::kYawOnly);
+  options.max_tilt_deg = 20.0;
+  options.inclination_deg = 60.0;
+  FitOptions level;
+  level.attitudes = AttitudesOfUse::kLevel;
+  const Verdicts verdicts = run(options, level);
   EXPECT_GE(verdicts.accepted, 19);
   expect_honest(verdicts);
 }

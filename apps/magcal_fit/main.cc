@@ -60,6 +60,7 @@ struct Flags {
   double max_refit_ratio = magcal::FitOptions().stability.max_refit_ratio;
   std::string weighting = magcal::to_string(magcal::FitOptions().weighting);
   std::optional<double> inclination_deg;
+  std::string attitudes = magcal::to_string(magcal::FitOptions().attitudes);
   bool no_accel = false;  // --no-accel: the log's accelerometer is not used
   std::int64_t max_samples = 0;
   bool verbose = false;
@@ -75,7 +76,8 @@ constexpr const char* kFitOnlyFlags[] = {
     "--plot",         "--format",    "--model",
     "--loss",         "--field",     "--max-heading-error",
     "--min-coverage", "--weighting", "--inclination",
-    "--no-accel",     "--force",     "--max-refit-ratio"};
+    "--no-accel",     "--force",     "--max-refit-ratio",
+    "--attitudes"};
 
 struct Config {
   magcal::ReadOptions read;
@@ -161,6 +163,10 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
     return false;
   }
   config->fit.inclination_deg = flags.inclination_deg;
+  if (!magcal::parse_attitudes(flags.attitudes, &config->fit.attitudes)) {
+    *error = "--attitudes: unknown value '" + flags.attitudes + "' (auto, level or any)";
+    return false;
+  }
   config->fit.accelerometer.use = !flags.no_accel;
   config->fit.verbose = flags.verbose;
   if (!config->fit.Validate(&why)) {
@@ -394,6 +400,11 @@ int main(int argc, char** argv) {
   app.add_option("--inclination", flags.inclination_deg,
                  "The field's inclination (dip) here, degrees (World Magnetic Model); "
                  "default: from the accelerometer, else 60");
+  app.add_option("--attitudes", flags.attitudes,
+                 "The attitudes of use the verdict is over: auto (default: the "
+                 "accelerometer's verticals, else a sweep's axis, else every attitude), "
+                 "level (used turning about the axis the log turned about: a vehicle) or "
+                 "any");
   app.add_flag("--no-accel", flags.no_accel,
                "Do not use the log's accelerometer and gyroscope columns");
   app.add_option("--max-samples", flags.max_samples,

@@ -193,6 +193,27 @@ struct StabilityOptions {
   bool Validate(std::string* error) const;
 };
 
+// The attitudes the verdict's heading figure is taken over (docs/bound.md, "Predicted
+// heading error").
+enum class AttitudesOfUse {
+  // What the log says: each static sample's vertical (an accelerometer), else the sweep
+  // of a log that turned about one axis with its field kept away from that axis, else
+  // every attitude.
+  kAuto,
+  // The device is used as the log turned it, about the axis its field directions spread
+  // least along (a vehicle, a drone on the ground): that axis is the vertical even where
+  // the field comes close to it, which kAuto cannot tell from a cap (inclination 60 deg
+  // with +-20 deg of pitch and roll). Every azimuth about the axis must have been
+  // visited; otherwise, and with an accelerometer, as kAuto.
+  kLevel,
+  // Every attitude, whatever the log: the whole sphere.
+  kAny,
+};
+
+const char* to_string(AttitudesOfUse attitudes);
+// Parse "auto", "level", "any".
+bool parse_attitudes(const std::string& text, AttitudesOfUse* attitudes);
+
 // Static samples of an accelerometer, whose reading is the vertical (FitSummary's
 // heading figures; docs/bound.md, "Predicted heading error").
 struct AccelerometerOptions {
@@ -269,6 +290,8 @@ struct FitOptions {
   // the accelerometer's static samples when there are any, else from the sweep of a
   // single-axis log, else kDefaultInclinationDeg (FitSummary::inclination_source).
   std::optional<double> inclination_deg;
+  // The attitudes of use the verdict is taken over (--attitudes).
+  AttitudesOfUse attitudes = AttitudesOfUse::kAuto;
   // Which accelerometer samples are static (their reading is the vertical).
   AccelerometerOptions accelerometer;
   // Fewest samples accepted. 10 = 9 parameters + 1.

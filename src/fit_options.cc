@@ -5,6 +5,7 @@
 
 #include "algebraic_fit.h"
 #include "magcal/fit.h"
+#include "parse_name.h"
 
 namespace magcal {
 
@@ -57,24 +58,12 @@ const char* to_string(FitStatus status) {
 }
 
 bool parse_model(const std::string& text, Model* model) {
-  for (Model candidate :
-       {Model::kSphere, Model::kDiagonal, Model::kSymmetric, Model::kAuto}) {
-    if (text == to_string(candidate)) {
-      *model = candidate;
-      return true;
-    }
-  }
-  return false;
+  return internal::parse_name(
+      text, {Model::kSphere, Model::kDiagonal, Model::kSymmetric, Model::kAuto}, model);
 }
 
 bool parse_loss(const std::string& text, Loss* loss) {
-  for (Loss candidate : {Loss::kNone, Loss::kHuber, Loss::kCauchy}) {
-    if (text == to_string(candidate)) {
-      *loss = candidate;
-      return true;
-    }
-  }
-  return false;
+  return internal::parse_name(text, {Loss::kNone, Loss::kHuber, Loss::kCauchy}, loss);
 }
 
 const char* to_string(Weighting weighting) {
@@ -88,36 +77,23 @@ const char* to_string(Weighting weighting) {
 }
 
 bool parse_weighting(const std::string& text, Weighting* weighting) {
-  for (Weighting candidate : {Weighting::kDirectionBalanced, Weighting::kTime}) {
-    if (text == to_string(candidate)) {
-      *weighting = candidate;
-      return true;
-    }
-  }
-  return false;
+  return internal::parse_name(text, {Weighting::kDirectionBalanced, Weighting::kTime},
+                              weighting);
 }
 
+namespace {
+constexpr std::pair<AttitudesOfUse, const char*> kAttitudeNames[] = {
+    {AttitudesOfUse::kAuto, "auto"},
+    {AttitudesOfUse::kLevel, "level"},
+    {AttitudesOfUse::kAny, "any"}};
+}  // namespace
+
 const char* to_string(AttitudesOfUse attitudes) {
-  switch (attitudes) {
-    case AttitudesOfUse::kAuto:
-      return "auto";
-    case AttitudesOfUse::kLevel:
-      return "level";
-    case AttitudesOfUse::kAny:
-      return "any";
-  }
-  return "unknown";
+  return internal::name_in(kAttitudeNames, attitudes);
 }
 
 bool parse_attitudes(const std::string& text, AttitudesOfUse* attitudes) {
-  for (AttitudesOfUse candidate :
-       {AttitudesOfUse::kAuto, AttitudesOfUse::kLevel, AttitudesOfUse::kAny}) {
-    if (text == to_string(candidate)) {
-      *attitudes = candidate;
-      return true;
-    }
-  }
-  return false;
+  return internal::parse_in(kAttitudeNames, text, attitudes);
 }
 
 const char* to_string(FitSummary::HeadingEnvelope envelope) {
@@ -289,13 +265,8 @@ bool FitOptions::Validate(std::string* error) const {
     default:
       return fail("weighting: unknown value");
   }
-  switch (attitudes) {
-    case AttitudesOfUse::kAuto:
-    case AttitudesOfUse::kLevel:
-    case AttitudesOfUse::kAny:
-      break;
-    default:
-      return fail("attitudes: unknown value");
+  if (std::string(to_string(attitudes)) == "unknown") {
+    return fail("attitudes: unknown value");
   }
   if (!balance.Validate(&why)) return fail("balance." + why);
   if (!uncertainty.Validate(&why)) return fail("uncertainty." + why);

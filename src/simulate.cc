@@ -10,6 +10,7 @@
 
 #include "ellipsoid.h"
 #include "field_model.h"
+#include "parse_name.h"
 #include "trajectory.h"
 
 namespace magcal {
@@ -205,16 +206,12 @@ const char* to_string(Trajectory trajectory) {
 }
 
 bool parse_trajectory(const std::string& text, Trajectory* trajectory) {
-  for (Trajectory t :
-       {Trajectory::kTumble, Trajectory::kFigureEight, Trajectory::kYawOnly,
-        Trajectory::kUpperHemisphere, Trajectory::kCap, Trajectory::kSmoothTumble,
-        Trajectory::kLevelVehicle}) {
-    if (text == to_string(t)) {
-      *trajectory = t;
-      return true;
-    }
-  }
-  return false;
+  return internal::parse_name(
+      text,
+      {Trajectory::kTumble, Trajectory::kFigureEight, Trajectory::kYawOnly,
+       Trajectory::kUpperHemisphere, Trajectory::kCap, Trajectory::kSmoothTumble,
+       Trajectory::kLevelVehicle},
+      trajectory);
 }
 
 Calibration make_distortion(const Eigen::Vector3d& offset,

@@ -142,9 +142,14 @@ FitSummary accept(FitSummary summary, const ModelFit& chosen, bool has_reference
                   to_string(summary.model), summary.model_error_deg)
             : printf_string(
                   "predicted heading error %.2g deg RMS over %s exceeds the %.2g deg "
-                  "limit (coverage %.0f %%): %s",
+                  "limit (coverage %.0f %%): %s%s",
                   summary.predicted_heading_error_deg, envelope,
-                  options.max_heading_error_deg, coverage_percent, hint.c_str()));
+                  options.max_heading_error_deg, coverage_percent, hint.c_str(),
+                  summary.level_sweep_possible
+                      ? "; if this log is a vehicle's (turns about one axis at small "
+                        "tilts) and the device is used that way, give --attitudes level "
+                        "(FitOptions::attitudes)"
+                      : ""));
   }
   // Beyond the attitudes of use the calibration is extrapolated: a warning, never a
   // refusal, with the rotation hint.

@@ -274,6 +274,7 @@ FitSummary fit_once(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   internal::ModelFit& chosen = *choice.chosen;
   describe_choice(choice, options, &summary);
   summary.heading_envelope = setup.envelope();
+  summary.level_sweep_possible = setup.level_sweep_possible();
   summary.inclination_deg = setup.inclination_deg();
   summary.inclination_source = setup.inclination_source();
   summary.static_samples = setup.static_samples();

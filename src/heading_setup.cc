@@ -90,6 +90,8 @@ HeadingSetup::HeadingSetup(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
       verticals_.cols() == 0 && attitudes != AttitudesOfUse::kAny
           ? band_axis(raw, start, start_coverage, attitudes != AttitudesOfUse::kLevel)
           : std::nullopt;
+  level_sweep_possible_ = attitudes == AttitudesOfUse::kAuto && verticals_.cols() == 0 &&
+                          !axis && band_axis(raw, start, start_coverage, false);
   if (attitudes == AttitudesOfUse::kLevel && verticals_.cols() == 0 && !axis &&
       warning_.empty()) {
     warning_ =

@@ -66,6 +66,8 @@ class HeadingSetup {
   std::int64_t static_samples() const { return static_samples_; }
   // A sentence for FitSummary::warnings (the accelerometer's frame), or empty.
   const std::string& warning() const { return warning_; }
+  // FitSummary::level_sweep_possible.
+  bool level_sweep_possible() const { return level_sweep_possible_; }
 
  private:
   void use_accelerometer(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
@@ -78,6 +80,7 @@ class HeadingSetup {
   FitSummary::InclinationSource source_ = FitSummary::InclinationSource::kAssumed;
   std::int64_t static_samples_ = 0;
   std::string warning_;
+  bool level_sweep_possible_ = false;
 };
 
 }  // namespace magcal::internal

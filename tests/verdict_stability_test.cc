@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
 #include <vector>
 
 #include "magcal/fit.h"
@@ -109,6 +110,14 @@ TEST(VerdictStability, FlatSweepAtInclination60IsAcceptedWhenUsedLevel) {
   SimulationOptions options = motion(Trajectory::kYawOnly);
   options.max_tilt_deg = 20.0;
   options.inclination_deg = 60.0;
+  options.seed = 1;
+  options.samples = 800;
+  options.noise_sigma = 0.02 * options.truth.field_strength;
+  const FitSummary automatic = fit(simulate(options).raw, FitOptions());
+  EXPECT_FALSE(automatic.ok());
+  EXPECT_TRUE(automatic.level_sweep_possible);
+  EXPECT_NE(automatic.message.find("give --attitudes level"), std::string::npos)
+      << automatic.message;
   FitOptions level;
   level.attitudes = AttitudesOfUse::kLevel;
   const Verdicts verdicts = run(options, level);

@@ -40,12 +40,24 @@ Eigen::Vector3d calibrated_direction(const Eigen::Matrix3d& shape_inverse,
 constexpr double kSweepHoleDeg = 15.0;
 constexpr int kSweepSectors = 12;
 
-// With `hole` false (AttitudesOfUse::kLevel) directions near the axis are allowed.
-std::optional<Eigen::Vector3d> band_axis(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
-                                         const Ellipsoid& start,
-                                         const Coverage& start_coverage, bool hole_test) {
-  if (start_coverage.single_axis) return start_coverage.rotation_axis.normalized();
-  if (raw.cols() < kSweepSectors) return std::nullopt;
+// What one pass over the start's directions says about a band around their axis.
+struct Band {
+  // The axis, when every sector of azimuth about it is visited (or the coverage found
+  // one circle).
+  std::optional<Eigen::Vector3d> axis;
+  bool hole_empty = false;  // no direction within kSweepHoleDeg of the axis
+};
+
+Band find_band(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const Ellipsoid& start,
+               const Coverage& start_coverage) {
+  Band band;
+  if (start_coverage.single_axis) {
+    band.axis = start_coverage.rotation_axis.normalized();
+    band.hole_empty = true;
+    Eigen::Index used = 0, far_side = 0;
+    return band;
+  }
+  if (raw.cols() < kSweepSectors) return band;
   const Eigen::Matrix3d shape_inverse = start.shape.inverse();
   Eigen::Matrix3Xd directions(3, raw.cols());
   for (Eigen::Index i = 0; i < raw.cols(); ++i) {
@@ -61,19 +73,22 @@ std::optional<Eigen::Vector3d> band_axis(const Eigen::Ref<const Eigen::Matrix3Xd
   const Eigen::Vector3d a = eigen.eigenvectors().col(1), b = eigen.eigenvectors().col(2);
   const double hole = std::cos(kSweepHoleDeg / kDegreesPerRadian);
   std::array<bool, kSweepSectors> visited{};
+  band.hole_empty = true;
   for (Eigen::Index i = 0; i < directions.cols(); ++i) {
     const Eigen::Vector3d u = directions.col(i);
     if (!u.allFinite()) continue;
-    if (hole_test && u.dot(axis) > hole) return std::nullopt;  // a cap, not a band
+    const double along = u.dot(axis);
+    if (along > hole) band.hole_empty = false;  // at the axis: a cap, not a band
     const double azimuth = std::atan2(u.dot(b), u.dot(a)) + kPi;
     const int sector = std::min(kSweepSectors - 1,
                                 static_cast<int>(azimuth / (2.0 * kPi) * kSweepSectors));
     visited[static_cast<std::size_t>(sector)] = true;
   }
   for (bool v : visited) {
-    if (!v) return std::nullopt;
+    if (!v) return band;
   }
-  return axis;
+  band.axis = axis;
+  return band;
 }
 
 }  // namespace
@@ -86,12 +101,14 @@ HeadingSetup::HeadingSetup(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
       inertial.accel->cols() == raw.cols()) {
     use_accelerometer(raw, start, inertial, options);
   }
+  const Band band = verticals_.cols() == 0 && attitudes != AttitudesOfUse::kAny
+                        ? find_band(raw, start, start_coverage)
+                        : Band();
+  // kAuto takes a band only with its hole empty; kLevel (the user's word) any band.
   const std::optional<Eigen::Vector3d> axis =
-      verticals_.cols() == 0 && attitudes != AttitudesOfUse::kAny
-          ? band_axis(raw, start, start_coverage, attitudes != AttitudesOfUse::kLevel)
-          : std::nullopt;
-  level_sweep_possible_ = attitudes == AttitudesOfUse::kAuto && verticals_.cols() == 0 &&
-                          !axis && band_axis(raw, start, start_coverage, false);
+      band.hole_empty || attitudes == AttitudesOfUse::kLevel ? band.axis : std::nullopt;
+  level_sweep_possible_ =
+      attitudes == AttitudesOfUse::kAuto && band.axis && !band.hole_empty;
   if (attitudes == AttitudesOfUse::kLevel && verticals_.cols() == 0 && !axis &&
       warning_.empty()) {
     warning_ =

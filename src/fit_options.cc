@@ -81,19 +81,22 @@ bool parse_weighting(const std::string& text, Weighting* weighting) {
                               weighting);
 }
 
-namespace {
-constexpr std::pair<AttitudesOfUse, const char*> kAttitudeNames[] = {
-    {AttitudesOfUse::kAuto, "auto"},
-    {AttitudesOfUse::kLevel, "level"},
-    {AttitudesOfUse::kAny, "any"}};
-}  // namespace
-
 const char* to_string(AttitudesOfUse attitudes) {
-  return internal::name_in(kAttitudeNames, attitudes);
+  switch (attitudes) {
+    case AttitudesOfUse::kAuto:
+      return "auto";
+    case AttitudesOfUse::kLevel:
+      return "level";
+    case AttitudesOfUse::kAny:
+      return "any";
+  }
+  return "unknown";
 }
 
 bool parse_attitudes(const std::string& text, AttitudesOfUse* attitudes) {
-  return internal::parse_in(kAttitudeNames, text, attitudes);
+  return internal::parse_name(
+      text, {AttitudesOfUse::kAuto, AttitudesOfUse::kLevel, AttitudesOfUse::kAny},
+      attitudes);
 }
 
 const char* to_string(FitSummary::HeadingEnvelope envelope) {
@@ -265,8 +268,13 @@ bool FitOptions::Validate(std::string* error) const {
     default:
       return fail("weighting: unknown value");
   }
-  if (std::string(to_string(attitudes)) == "unknown") {
-    return fail("attitudes: unknown value");
+  switch (attitudes) {
+    case AttitudesOfUse::kAuto:
+    case AttitudesOfUse::kLevel:
+    case AttitudesOfUse::kAny:
+      break;
+    default:
+      return fail("attitudes: unknown value");
   }
   if (!balance.Validate(&why)) return fail("balance." + why);
   if (!uncertainty.Validate(&why)) return fail("uncertainty." + why);

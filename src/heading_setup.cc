@@ -36,9 +36,15 @@ Eigen::Vector3d calibrated_direction(const Eigen::Matrix3d& shape_inverse,
 // axis (inclination 60 deg with +-20 deg of pitch and roll: within 2 deg) is not told
 // from a cap this way; an accelerometer tells its verticals, or the user
 // (AttitudesOfUse::kLevel, which skips the hole test). The axis is the direction the
-// directions spread least along about their mean, signed towards the band.
+// directions spread least along about their mean, signed towards the band. And a band
+// is flat: along that axis the directions spread at most kBandMaxFlatness times as much
+// as along the next one. A full sphere spreads about equally along every axis (0.8-0.96
+// measured from 40 to 800 samples; a sparse one can leave a 15-degree hole and visit
+// every sector), a sweep within +-20 deg of level at inclination 60 deg 0.47-0.51, the
+// figure-eight 0.61.
 constexpr double kSweepHoleDeg = 15.0;
 constexpr int kSweepSectors = 12;
+constexpr double kBandMaxFlatness = 0.7;
 
 // What one pass over the start's directions says about a band around their axis.
 struct Band {
@@ -54,7 +60,6 @@ Band find_band(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const Ellipsoid& s
   if (start_coverage.single_axis) {
     band.axis = start_coverage.rotation_axis.normalized();
     band.hole_empty = true;
-    Eigen::Index used = 0, far_side = 0;
     return band;
   }
   if (raw.cols() < kSweepSectors) return band;
@@ -68,6 +73,7 @@ Band find_band(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const Ellipsoid& s
   const Eigen::Matrix3Xd centred = directions.colwise() - mean;
   const Eigen::Matrix3d scatter = centred * centred.transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(scatter);
+  if (!(eigen.eigenvalues()(0) <= kBandMaxFlatness * eigen.eigenvalues()(1))) return band;
   Eigen::Vector3d axis = eigen.eigenvectors().col(0);
   if (axis.dot(mean) < 0.0) axis = -axis;
   const Eigen::Vector3d a = eigen.eigenvectors().col(1), b = eigen.eigenvectors().col(2);

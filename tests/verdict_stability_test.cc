@@ -125,6 +125,37 @@ TEST(VerdictStability, FlatSweepAtInclination60IsAcceptedWhenUsedLevel) {
   expect_honest(verdicts);
 }
 
+TEST(VerdictStability, SparseSphereIsNotTakenForASweep) {
+  // A full sphere of few samples can leave a 15-degree hole about some axis and still
+  // visit every sector of azimuth about it. It is not a band (its directions spread as
+  // much along that axis as across it): the verdict is over every attitude, and a
+  // refusal does not suggest --attitudes level. Before the band had to be flat, 10 of
+  // these 40 draws were judged over a sweep (and draw 1 of 40 samples was accepted at
+  // 1.5 deg over the sweep, 2.3 deg over every attitude), and 30 refusals suggested
+  // --attitudes level. At 40 samples 5 of 20 draws are still taken for a sweep: their
+  // start's directions are as flat as a sweep's (0.52-0.68).
+  SimulationOptions options = motion(Trajectory::kTumble);
+  int sweeps = 0, hints = 0;
+  for (const int samples : {80, 200}) {
+    for (int draw = 1; draw <= 20; ++draw) {
+      options.samples = samples;
+      options.noise_sigma = 0.05 * options.truth.field_strength;
+      options.seed = static_cast<std::uint64_t>(draw);
+      const FitSummary summary = fit(simulate(options).raw, FitOptions());
+      const bool sweep = summary.heading_envelope != FitSummary::HeadingEnvelope::kSphere;
+      sweeps += sweep;
+      hints += summary.level_sweep_possible;
+      if (sweep || summary.level_sweep_possible) {
+        std::printf("%d samples, draw %d: over %s, level hint %d, coverage %.0f %%\n",
+                    samples, draw, to_string(summary.heading_envelope),
+                    summary.level_sweep_possible, 100.0 * summary.coverage.fraction);
+      }
+    }
+  }
+  EXPECT_EQ(sweeps, 0);
+  EXPECT_EQ(hints, 0);
+}
+
 TEST(VerdictStability, UpperHemisphereIsAccepted) {
   const Verdicts verdicts = run(motion(Trajectory::kUpperHemisphere));
   EXPECT_GE(verdicts.accepted, 19);

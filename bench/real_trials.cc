@@ -8,11 +8,15 @@
 //     samples with an optical attitude and over the slow ones (|gyro| <= --max-rate);
 //     the true calibration's row is the floor the factory calibration sets;
 //   - the fit's processor time (ms, mean, all threads) and how many draws the method
-//   refused or could not fit.
+//   refused or could not fit;
+//   - and a row for the optical reference (optical_reference()): how far the calibration
+//     the optical attitude prefers lies from the factory's, the resolution of the
+//     "truth" the heading errors are measured against.
 // Exits 0 with a message when the real data (../shared/data/real) is absent.
 //
 // Run: build/release/bench/real_trials [--draws K] [--seed S] [--max-rate R]
 //                                       [--data-dir DIR]
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -127,6 +131,49 @@ const std::vector<Method>& methods() {
   return list;
 }
 
+// The reference's own resolution: the calibration the optical attitude itself prefers,
+// fitted by least squares to the world field the factory calibration sees on average,
+// f0 = mean R_i m_true,i: min sum_i |A m_i - c - R_i^T f0|^2 over a general A and c, on
+// the samples with an optical attitude. It is written as h = Q P (m - b) (A = Q P, its
+// polar decomposition; b = A^-1 c), so that its alignment Q carries the rotation between
+// the magnetometer's frame and the optical body's. Its heading difference from the
+// factory calibration is how far two references that both claim to be the truth differ
+// on this trial; it is not a peer (it sees the attitude) and magcal cannot reach it. On
+// fast motion (trial 21) it also absorbs the optical-to-IMU timing error, and is no
+// reference there.
+Calibration optical_reference(const RealTrial& trial, const Eigen::Matrix3Xd& raw) {
+  Eigen::Vector3d f0 = Eigen::Vector3d::Zero();
+  for (Eigen::Index i = 0; i < trial.size(); ++i) {
+    if (trial.has_attitude[i]) f0 += trial.body_to_enu[i] * trial.mag_uT.col(i);
+  }
+  f0 /= static_cast<double>(trial.attitude_count());
+  // Unknowns: A's rows (9), then c (3). Each sample gives three rows [m^T, -e_r^T].
+  Eigen::Matrix<double, 12, 12> normal = Eigen::Matrix<double, 12, 12>::Zero();
+  Eigen::Matrix<double, 12, 1> rhs = Eigen::Matrix<double, 12, 1>::Zero();
+  for (Eigen::Index i = 0; i < trial.size(); ++i) {
+    if (!trial.has_attitude[i]) continue;
+    Eigen::Matrix<double, 3, 12> rows = Eigen::Matrix<double, 3, 12>::Zero();
+    for (int r = 0; r < 3; ++r) {
+      rows.block<1, 3>(r, 3 * r) = raw.col(i).transpose();
+      rows(r, 9 + r) = -1.0;
+    }
+    normal += rows.transpose() * rows;
+    rhs += rows.transpose() * (trial.body_to_enu[i].inverse() * f0);
+  }
+  const Eigen::Matrix<double, 12, 1> x = normal.ldlt().solve(rhs);
+  Eigen::Matrix3d a;
+  for (int r = 0; r < 3; ++r) a.row(r) = x.segment<3>(3 * r).transpose();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(a,
+                                              Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Calibration reference;
+  reference.soft_iron =
+      svd.matrixV() * svd.singularValues().asDiagonal() * svd.matrixV().transpose();
+  reference.alignment = Eigen::Matrix3d(svd.matrixU() * svd.matrixV().transpose());
+  reference.offset = a.inverse() * x.tail<3>();
+  reference.field_strength = f0.norm();
+  return reference;
+}
+
 void add_spread(const RealTrial& trial, const Eigen::Matrix3Xd& raw,
                 const Calibration& calibration, double max_rate, Tally* tally) {
   using magcal::test_support::world_spread_deg;
@@ -194,6 +241,7 @@ bool run_trial(BroadTrial which, const Flags& flags) {
       static_cast<unsigned long long>(flags.seed + flags.draws - 1));
 
   Tally truth_tally{"truth (W = S^-1, b)"};
+  Tally optical_tally{"optical reference (not a peer: fitted to the optical attitude)"};
   std::vector<Tally> tallies;
   for (const Method& method : methods()) tallies.push_back(Tally{method.name});
   for (int draw = 0; draw < flags.draws; ++draw) {
@@ -204,6 +252,10 @@ bool run_trial(BroadTrial which, const Flags& flags) {
     ++truth_tally.draws;
     truth_tally.heading_deg.push_back(heading_error_deg(trial, distorted, truth));
     add_spread(trial, distorted, truth, flags.max_rate_radps, &truth_tally);
+    const Calibration optical = optical_reference(trial, distorted);
+    ++optical_tally.draws;
+    optical_tally.heading_deg.push_back(heading_error_deg(trial, distorted, optical));
+    add_spread(trial, distorted, optical, flags.max_rate_radps, &optical_tally);
     for (std::size_t m = 0; m < methods().size(); ++m) {
       Tally& tally = tallies[m];
       ++tally.draws;
@@ -235,6 +287,7 @@ bool run_trial(BroadTrial which, const Flags& flags) {
       flags.max_rate_radps);
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   print_row(truth_tally);
+  print_row(optical_tally);
   for (const Tally& tally : tallies) print_row(tally);
   for (const Tally& tally : tallies) {
     if (!tally.last_message.empty()) {

@@ -57,6 +57,7 @@ struct Sigmas {
   Eigen::VectorXd magnitude;
   Eigen::VectorXd magnitude_target;
   Eigen::VectorXd dip;
+  Eigen::VectorXd dip_target;
 };
 
 Sigmas predicted_sigmas(const Data& data, const Parameters& p) {
@@ -76,6 +77,7 @@ Sigmas predicted_sigmas(const Data& data, const Parameters& p) {
   }
   const auto n = static_cast<Eigen::Index>(data.static_index.size());
   sigmas.dip.resize(n);
+  sigmas.dip_target.resize(n);
   for (Eigen::Index k = 0; k < n; ++k) {
     const Eigen::Vector3d h = r * w * (data.raw.col(data.static_index[k]) - p.offset);
     const Eigen::Vector3d unit = h.normalized();
@@ -85,18 +87,28 @@ Sigmas predicted_sigmas(const Data& data, const Parameters& p) {
     const double mag = data.sigma_m * (w * r.transpose() * h_across).norm() / h.norm();
     const double acc = data.sigma_a * a_across.norm() / data.accel_norm[k];
     sigmas.dip(k) = std::sqrt(mag * mag + acc * acc);
+    // V_k, the variance per tangent axis of h^ and of down (their mean over the two
+    // axes): the Sampson-weighted dip residual's mean is sin(dip) (1 + V_k) to second
+    // order (gravity_fit.h).
+    const double tangent_mag = 0.5 * variance_m *
+                               (trace_ww - (w * r.transpose() * unit).squaredNorm()) /
+                               h.squaredNorm();
+    const double tangent_acc =
+        data.sigma_a * data.sigma_a / (data.accel_norm[k] * data.accel_norm[k]);
+    sigmas.dip_target(k) = 1.0 + tangent_mag + tangent_acc;
   }
   return sigmas;
 }
 
-// d_i at an estimate (unscaled).
-Eigen::VectorXd dip_residuals(const Data& data, const Parameters& p) {
+// d_i at an estimate (unscaled), against sin(dip) (1 + V_k).
+Eigen::VectorXd dip_residuals(const Data& data, const Sigmas& sigmas,
+                              const Parameters& p) {
   const auto n = static_cast<Eigen::Index>(data.static_index.size());
   Eigen::VectorXd d(n);
   for (Eigen::Index k = 0; k < n; ++k) {
     const Eigen::Vector3d h =
         p.alignment() * p.soft_iron() * (data.raw.col(data.static_index[k]) - p.offset);
-    d(k) = h.normalized().dot(data.down.col(k)) - std::sin(p.dip);
+    d(k) = h.normalized().dot(data.down.col(k)) - sigmas.dip_target(k) * std::sin(p.dip);
   }
   return d;
 }
@@ -187,6 +199,7 @@ Solve solve(const Data& data, const Sigmas& sigmas, const GravityFitOptions& opt
   input.down = &data.down;
   input.accel_norm = &data.accel_norm;
   input.magnitude_target = &sigmas.magnitude_target;
+  input.dip_target = &sigmas.dip_target;
   input.sigma_m = data.sigma_m;
   input.sigma_a = data.sigma_a;
   input.loss = loss.get();
@@ -413,7 +426,7 @@ void judge(const Data& data, const Parameters& p, const Solve& last,
            const GravityFitOptions& options, GravityFitResult* result) {
   const StaticView view{data.raw, data.static_index, data.down};
   const Sigmas sigmas = predicted_sigmas(data, p);
-  const Eigen::VectorXd d = dip_residuals(data, p);
+  const Eigen::VectorXd d = dip_residuals(data, sigmas, p);
   result->dip_chi2 = (d.array() / sigmas.dip.array()).square().mean();
   result->dip_residual_rms = std::sqrt(d.squaredNorm() / static_cast<double>(d.size()));
   result->dip_predicted_rms =

@@ -26,10 +26,18 @@
 //     sigma_i = sigma_m |W h^_i| (the noise on m is isotropic, sigma_m per axis), and
 //     c_i = sigma_m^2 (tr(W W) - |W h^_i|^2) / (2 |h_i|) the noise's bias of |h|
 //     (second order; evaluated at the start);
-//   dip, quasi-static samples:     d_i = h^_i . down_i - sin(dip),
+//   dip, quasi-static samples:     d_i = h^_i . down_i - (1 + V_i) sin(dip),
 //     sigma_d,i^2 = sigma_m^2 |W R^T P_h down_i|^2 / |h_i|^2
 //                 + sigma_a^2 |P_down h^_i|^2 / |a_i|^2,
-//     P_x = I - x^ x^T, sigma_a the accelerometer's white noise per axis.
+//     P_x = I - x^ x^T, sigma_a the accelerometer's white noise per axis, and
+//     V_i = sigma_m^2 (tr(W W) - |W R^T h^_i|^2) / (2 |h_i|^2) + sigma_a^2 / |a_i|^2
+//     the noise's variance per tangent axis of h^ and of down (evaluated at the start).
+// The dip's second order (V_i): with c = h^ . down, noise shrinks E[c] to
+// sin(dip) (1 - V), and the weights 1 / sigma_d^2, which go as 1 / (1 - c^2) of the
+// noisy c, raise the weighted mean by 2 sin(dip) V (their covariance with c): the mean
+// the fit matches is sin(dip) (1 + V). Without the term the dip came out +0.66 (level)
+// to +1.34 (sphere) of its standard deviation high over 200 trials, a bias that grows
+// as sigma sqrt(n) (tests/gravity_fit_crlb_test.cc; docs/gravity.md).
 // Dividing by sigma(theta) inside the cost, not by a constant, matters: with constant
 // weights the fit gains by shrinking the horizontal field (that shrinks the noise's
 // share of d_i), a pull towards the degenerate solution below that biased the dip by

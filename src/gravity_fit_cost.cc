@@ -147,8 +147,8 @@ double magnitude_row(const Eigen::Vector3d& raw, double target, double sigma_m,
 }
 
 double dip_row(const Eigen::Vector3d& raw, const Eigen::Vector3d& down, double sigma_m,
-               double sigma_down, double weight_root, const RowParameters& p,
-               AmbientRow* gradient) {
+               double sigma_down, double weight_root, double dip_target,
+               const RowParameters& p, AmbientRow* gradient) {
   const Eigen::Matrix3d& w = p.soft_iron;
   const Eigen::Matrix3d& rotation = p.alignment;
   const Eigen::Vector3d v = raw - p.offset;
@@ -166,7 +166,7 @@ double dip_row(const Eigen::Vector3d& raw, const Eigen::Vector3d& down, double s
   const double big_q = q.squaredNorm();
   const double variance = sm2 * big_q / (n * n) + sd2 * (1.0 - c * c);
   const double sigma = std::sqrt(variance);
-  const double e = c - p.sin_dip;
+  const double e = c - dip_target * p.sin_dip;
   const double r = weight_root * e / sigma;
   // dr = weight_root (dc / sigma - e dV / (2 sigma^3)) - weight_root cos(dip) / sigma.
   const double k = weight_root * e / (2.0 * variance * sigma);
@@ -183,7 +183,7 @@ double dip_row(const Eigen::Vector3d& raw, const Eigen::Vector3d& down, double s
   // R (x (+) delta) = exp([2 delta]x) R: d down_mag = -2 R^T (delta x down).
   const Eigen::Vector3d tangent = 2.0 * (rotation * g_d).cross(down);
   gradient->segment<4>(9) = p.plus_jacobian * tangent;
-  (*gradient)(13) = -weight_root * p.cos_dip / sigma;
+  (*gradient)(13) = -weight_root * dip_target * p.cos_dip / sigma;
   return r;
 }
 
@@ -231,7 +231,7 @@ bool accumulate_normal_equations(const GravityCostInput& input, Eigen::Index beg
     if (!(weights(i) > 0.0)) continue;
     add(dip_row(raw.col(i), input.down->col(k), input.sigma_m,
                 input.sigma_a / (*input.accel_norm)[static_cast<std::size_t>(k)],
-                std::sqrt(weights(i)), p, &row));
+                std::sqrt(weights(i)), (*input.dip_target)(k), p, &row));
   }
   if (jtj != nullptr) {
     const auto used = rows.leftCols(count);

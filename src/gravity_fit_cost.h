@@ -28,6 +28,7 @@ struct GravityCostInput {
   const Eigen::Matrix3Xd* down = nullptr;                   // per static sample
   const std::vector<double>* accel_norm = nullptr;          // per static sample
   const Eigen::VectorXd* magnitude_target = nullptr;        // 1 + c_i, every sample
+  const Eigen::VectorXd* dip_target = nullptr;              // 1 + V_k, per static sample
   double sigma_m = 0.0;
   double sigma_a = 0.0;
   const ceres::LossFunction* loss = nullptr;  // nullptr: plain least squares
@@ -50,8 +51,8 @@ double magnitude_row(const Eigen::Vector3d& raw, double target, double sigma_m,
 // gradient mapped back by the manifold's Plus Jacobian (orthonormal columns at a unit
 // quaternion), so that J * PlusJacobian is the tangent Jacobian; the radial entry is 0.
 double dip_row(const Eigen::Vector3d& raw, const Eigen::Vector3d& down, double sigma_m,
-               double sigma_down, double weight_root, const RowParameters& p,
-               AmbientRow* gradient);
+               double sigma_down, double weight_root, double dip_target,
+               const RowParameters& p, AmbientRow* gradient);
 
 // The gradient of a . E c over W's upper triangle, E the symmetric basis matrix of each
 // entry (gravity_residuals.h's order xx, xy, xz, yy, yz, zz).

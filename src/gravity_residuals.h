@@ -62,12 +62,13 @@ struct MagnitudeResidual {
 // that biased the dip by 0.2-0.9 deg on level-only data (docs/gravity.md).
 struct DipResidual {
   DipResidual(const Eigen::Vector3d& raw, const Eigen::Vector3d& down, double sigma_m,
-              double sigma_down, double weight_root)
+              double sigma_down, double weight_root, double dip_target = 1.0)
       : raw(raw),
         down(down),
         sigma_m(sigma_m),
         sigma_down(sigma_down),
-        weight_root(weight_root) {}
+        weight_root(weight_root),
+        dip_target(dip_target) {}
 
   template <typename T>
   bool operator()(const T* offset, const T* upper, const T* rotation, const T* dip,
@@ -88,20 +89,23 @@ struct DipResidual {
     const Eigen::Matrix<T, 3, 1> across = down_mag - cosine * unit_mag;  // P_h down
     const T var_mag = T(sigma_m * sigma_m) * (w * across).squaredNorm() / (norm * norm);
     const T var_down = T(sigma_down * sigma_down) * (T(1.0) - cosine * cosine);
-    residual[0] = T(weight_root) * (cosine - sin(dip[0])) / sqrt(var_mag + var_down);
+    residual[0] = T(weight_root) * (cosine - T(dip_target) * sin(dip[0])) /
+                  sqrt(var_mag + var_down);
     return true;
   }
 
   static ceres::CostFunction* Create(const Eigen::Vector3d& raw,
                                      const Eigen::Vector3d& down, double sigma_m,
-                                     double sigma_down, double weight_root) {
+                                     double sigma_down, double weight_root,
+                                     double dip_target = 1.0) {
     return new ceres::AutoDiffCostFunction<DipResidual, 1, 3, 6, 4, 1>(
-        new DipResidual(raw, down, sigma_m, sigma_down, weight_root));
+        new DipResidual(raw, down, sigma_m, sigma_down, weight_root, dip_target));
   }
 
   Eigen::Vector3d raw;
   Eigen::Vector3d down;
   double sigma_m, sigma_down, weight_root;
+  double dip_target;  // 1 + V_k (gravity_fit.h): the Sampson weighting's second order
 };
 
 // The estimate, in the blocks Ceres sees.

@@ -73,9 +73,11 @@ TEST(GravityFitCost, RowsMatchTheAutodiffResiduals) {
     EXPECT_LE((row.segment<6>(3).transpose() - jw).norm(), 1e-8 * jw.norm()) << trial;
     EXPECT_EQ(row.tail<5>().norm(), 0.0);
 
-    const double dip = dip_row(raw, down, sigma_m, sigma_down, weight_root, at, &row);
+    const double dip_target = 1.0 + 0.01 * static_cast<double>(trial % 7);
+    const double dip =
+        dip_row(raw, down, sigma_m, sigma_down, weight_root, dip_target, at, &row);
     const std::unique_ptr<ceres::CostFunction> dip_cost(
-        DipResidual::Create(raw, down, sigma_m, sigma_down, weight_root));
+        DipResidual::Create(raw, down, sigma_m, sigma_down, weight_root, dip_target));
     Eigen::Matrix<double, 1, 4, Eigen::RowMajor> jq;
     double jd = 0.0;
     double* jacobians4[4] = {jb.data(), jw.data(), jq.data(), &jd};

@@ -48,17 +48,17 @@ double mean_normalised_error(Trajectory trajectory, int trials) {
 constexpr int kTrials = 40;
 constexpr double kTolerance = 1.15;
 
+// Over the sphere (kTumble): 1.10 over these 40 trials before the dip's second-order
+// term (1.17 over 200, dip z +1.34), now 1.02 (1.03 over 200).
 TEST(GravityFitBound, JointErrorAtTheCramerRaoBoundOverTheSphere) {
   EXPECT_LE(mean_normalised_error(Trajectory::kTumble, kTrials), kTolerance);
 }
 
-// Not met (docs/gravity.md, "Cramer-Rao bound"): on level-only poses (yaw all round,
-// tilt within 25 deg) the mean is 1.25, with the dip biased by +0.8 of its standard
-// deviation: a bias of second order in the magnetometer's noise (1.03 and +0.24 with
-// both noises a tenth; +0.65 with a hundredth of the accelerometer's; the c_i term
-// scaled by 0 or 2 leaves it), docs/gravity.md.
-// Disabled rather than loosened; run with --gtest_also_run_disabled_tests.
-TEST(GravityFitBound, DISABLED_JointErrorAtTheCramerRaoBoundLevelOnly) {
+// Level-only poses (yaw all round, tilt within 25 deg). Before the dip residual's
+// second-order term (gravity_fit.h, "the dip's second order") the mean was 1.25 over
+// these 40 trials (1.16 over 200), with the dip biased by +0.8 of its standard deviation
+// (+0.66 over 200); now 1.04 (0.99 over 200, every parameter's mean z within 0.2).
+TEST(GravityFitBound, JointErrorAtTheCramerRaoBoundLevelOnly) {
   EXPECT_LE(mean_normalised_error(Trajectory::kYawOnly, kTrials), kTolerance);
 }
 

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "gram_sum.h"
 #include "uncertainty.h"
 
 namespace magcal::internal {
@@ -46,8 +47,8 @@ Vector9d sensitivity(const Eigen::Matrix3d& shape_inverse, const Eigen::Vector3d
   return v;
 }
 
-// Mean of weight_i v_i v_i^T over the added rows (and rows added with weight 0), as
-// matrix products over chunks: a rank update per row is several times slower.
+// Mean of v_i v_i^T over the added terms (a term with no usable heading counts and adds
+// no row; an averaged term adds two).
 class FormSum {
  public:
   explicit FormSum(const Eigen::Matrix3d& shape_inverse)
@@ -60,7 +61,7 @@ class FormSum {
     const Eigen::Vector3d across = up.cross(u);
     const double horizontal = across.norm();
     if (!(horizontal > kMinHorizontalFraction)) return;
-    push(sensitivity(shape_inverse_, u, across / horizontal) / horizontal);
+    sum_.add(sensitivity(shape_inverse_, u, across / horizontal) / horizontal);
   }
 
   // The averaged term |e|^2 / (2 cos^2 inclination) at u, vertical unknown: the two
@@ -71,33 +72,21 @@ class FormSum {
     u.cwiseAbs().minCoeff(&axis);
     const Eigen::Vector3d a = u.cross(Eigen::Vector3d::Unit(axis)).normalized();
     const Eigen::Vector3d b = u.cross(a);
-    push(scale * sensitivity(shape_inverse_, u, a));
-    push(scale * sensitivity(shape_inverse_, u, b));
+    sum_.add(scale * sensitivity(shape_inverse_, u, a));
+    sum_.add(scale * sensitivity(shape_inverse_, u, b));
   }
 
   double count() const { return count_; }
 
   Matrix9d mean() {
-    flush();
-    return count_ > 0.0 ? Matrix9d(sum_ / count_) : Matrix9d::Zero();
+    return count_ > 0.0 ? Matrix9d(sum_.gram() / count_) : Matrix9d::Zero();
   }
 
  private:
   static constexpr int kChunk = 256;
 
-  void push(const Vector9d& v) {
-    rows_.col(filled_) = v;
-    if (++filled_ == kChunk) flush();
-  }
-  void flush() {
-    sum_.noalias() += rows_.leftCols(filled_) * rows_.leftCols(filled_).transpose();
-    filled_ = 0;
-  }
-
   Eigen::Matrix3d shape_inverse_;
-  Matrix9d sum_ = Matrix9d::Zero();
-  Eigen::Matrix<double, 9, kChunk> rows_;
-  int filled_ = 0;
+  GramSum<9, kChunk> sum_;
   double count_ = 0.0;
 };
 

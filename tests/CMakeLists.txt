@@ -63,6 +63,7 @@ magcal_add_test(gravity_real_test SOURCES gravity_real_test.cc
 magcal_add_test(uncertainty_test SOURCES uncertainty_test.cc
                 LIBRARIES magcal_test_support Ceres::ceres)
 magcal_add_test(coverage_test SOURCES coverage_test.cc)
+magcal_add_test(gram_sum_test SOURCES gram_sum_test.cc)
 magcal_add_test(robust_statistics_test SOURCES robust_statistics_test.cc)
 
 magcal_add_test(calibration_test SOURCES calibration_test.cc)

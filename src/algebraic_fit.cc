@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "gram_sum.h"
 #include "printf_string.h"
 #include "robust_statistics.h"
 
@@ -68,27 +69,14 @@ bool solve_linear(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                   Eigen::VectorXd* solution) {
   using Vector = Eigen::Matrix<double, kUnknowns, 1>;
   using Matrix = Eigen::Matrix<double, kUnknowns, kUnknowns>;
-  // The normal equations as matrix products over chunks of design rows: a rank update
-  // per sample is several times slower, and the whole design matrix would cost
-  // 8 kUnknowns B per sample.
-  constexpr int kChunk = 256;
-  Matrix normal = Matrix::Zero();
-  Vector rhs = Vector::Zero();
-  Eigen::Matrix<double, kUnknowns, kChunk> rows;
-  Eigen::Matrix<double, kChunk, 1> targets;
-  int filled = 0;
-  auto flush = [&] {
-    normal.noalias() += rows.leftCols(filled) * rows.leftCols(filled).transpose();
-    rhs.noalias() += rows.leftCols(filled) * targets.head(filled);
-    filled = 0;
-  };
+  // The normal equations, 256 design rows per matrix product.
+  GramSum<kUnknowns, 256> sums;
   for (Eigen::Index i = 0; i < raw.cols(); ++i) {
     const Eigen::Vector3d x = (raw.col(i) - centre) / scale;
-    rows.col(filled) = design_row<kUnknowns>(x);
-    targets(filled) = x.squaredNorm();
-    if (++filled == kChunk) flush();
+    sums.add(design_row<kUnknowns>(x), x.squaredNorm());
   }
-  flush();
+  const Matrix& normal = sums.gram();
+  const Vector& rhs = sums.rhs();
   // Jacobi-scale before judging the condition: the columns differ in size.
   const Vector diagonal = normal.diagonal();
   if (!(diagonal.minCoeff() > 0.0)) return false;

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "ceres_loss.h"
+#include "gram_sum.h"
 
 namespace magcal::internal {
 namespace {
@@ -21,7 +22,8 @@ namespace {
 // per-block bookkeeping is negligible (10^6 samples = 1000 blocks), small enough that
 // the two evaluation threads get many blocks each.
 constexpr Eigen::Index kChunk = 1024;
-// Rows per matrix product of J^T J within a block (9 x 128 doubles on the stack).
+// Rows per matrix product of J^T J within a block (9 x 128 doubles on the stack,
+// GramSum).
 constexpr int kRowChunk = 128;
 // Ceres tolerances (the function tolerance is in RefineOptions). The ML estimate must be
 // converged to well under its standard deviation: near the optimum the cost excess is 0.5
@@ -80,17 +82,9 @@ class ProjectionCost final : public ceres::CostFunction {
     const EllipsoidProjector projector(ellipsoid);
     if (!projector.valid()) return false;  // Ceres rejects the step and shrinks it
     const bool want_jacobian = jacobians != nullptr && jacobians[0] != nullptr;
-    Eigen::Matrix<double, 9, 9> jtj = Eigen::Matrix<double, 9, 9>::Zero();
+    GramSum<9, kRowChunk> jtj;
     Eigen::Matrix<double, 9, 1> jtr = Eigen::Matrix<double, 9, 1>::Zero();
     Eigen::Matrix<double, 9, 1> row = Eigen::Matrix<double, 9, 1>::Zero();
-    // J^T J as matrix products over chunks of rows: a rank update per sample is several
-    // times slower.
-    Eigen::Matrix<double, 9, kRowChunk> rows;
-    int filled = 0;
-    auto flush = [&] {
-      jtj.noalias() += rows.leftCols(filled) * rows.leftCols(filled).transpose();
-      filled = 0;
-    };
     double rtr = 0.0;
     for (Eigen::Index i = begin_; i < end_; ++i) {
       const double weight = weights_ != nullptr ? (*weights_)(i) : 1.0;
@@ -109,12 +103,10 @@ class ProjectionCost final : public ceres::CostFunction {
       if (want_jacobian) {
         distance_jacobian(model_, point, row.data());
         row.head(p) *= scale;
-        rows.col(filled) = row;
-        if (++filled == kRowChunk) flush();
+        jtj.add(row);
         jtr += r * row;
       }
     }
-    if (want_jacobian) flush();
     if (!std::isfinite(rtr)) return false;
     Eigen::Map<Eigen::VectorXd> out(residuals, p + 1);
     out.setZero();
@@ -122,7 +114,7 @@ class ProjectionCost final : public ceres::CostFunction {
       out(p) = std::sqrt(rtr);
       return true;
     }
-    const Eigen::MatrixXd normal = jtj.topLeftCorner(p, p);
+    const Eigen::MatrixXd normal = jtj.gram().topLeftCorner(p, p);
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(normal);
     const Eigen::VectorXd values = eigen.eigenvalues().cwiseMax(0.0);
     // Directions with no information in this chunk carry no gradient either (J^T r lies

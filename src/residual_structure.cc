@@ -8,6 +8,7 @@
 #include <cmath>
 #include <vector>
 
+#include "gram_sum.h"
 #include "magcal/coverage.h"
 #include "robust_statistics.h"
 #include "uncertainty.h"
@@ -184,24 +185,13 @@ ResidualStructure analyse_residuals(const FittedSamples& fit,
   const int k = parameter_count(fit.model);
 
   // One pass: the weighted information, its squared-weight twin, the block scores and the
-  // inliers' residual sum of squares. The information sums run as matrix products over
-  // chunks of rows (g_i, scaled by w_i and w_i^2): one rank update per sample is several
-  // times slower, and a whole 9 x N matrix would cost 72 B per sample.
-  Matrix9d information = Matrix9d::Zero(), information_squared = Matrix9d::Zero();
+  // inliers' residual sum of squares.
+  GramSum<9, kInformationChunk, 2> informations;  // sum w g g^T, sum w^2 g g^T
   Matrix9d block_scores = Matrix9d::Zero();
   Vector9d block = Vector9d::Zero();
   Eigen::VectorXd relative(n);
   double sum_squares = 0.0, inliers = 0.0;
   int current_block = 0;
-  Eigen::Matrix<double, 9, kInformationChunk> rows, weighted, squared;
-  int filled = 0;
-  auto flush = [&] {
-    information.noalias() +=
-        weighted.leftCols(filled) * rows.leftCols(filled).transpose();
-    information_squared.noalias() +=
-        squared.leftCols(filled) * rows.leftCols(filled).transpose();
-    filled = 0;
-  };
   for (Eigen::Index i = 0; i < n; ++i) {
     const int b = static_cast<int>(i * blocks / n);
     if (b != current_block) {
@@ -212,16 +202,14 @@ ResidualStructure analyse_residuals(const FittedSamples& fit,
     relative(i) = d(i) * (shape_inverse * u.col(i)).norm();
     if (!(w(i) > 0.0)) continue;
     const Vector9d g = distance_row(shape_inverse, u.col(i), d(i));
-    rows.col(filled) = g;
-    weighted.col(filled) = w(i) * g;
-    squared.col(filled) = w(i) * w(i) * g;
-    if (++filled == kInformationChunk) flush();
+    informations.add_weighted(g, {w(i), w(i) * w(i)});
     block.noalias() += w(i) * d(i) * g;
     sum_squares += d(i) * d(i);
     inliers += 1.0;
   }
-  flush();
   block_scores.noalias() += block * block.transpose();
+  const Matrix9d& information = informations.gram(0);
+  const Matrix9d& information_squared = informations.gram(1);
 
   out.residual_sigma =
       std::sqrt(sum_squares / std::max(1.0, inliers - static_cast<double>(k)));

@@ -1,7 +1,9 @@
 // Sums of outer products over rows added one at a time: the normal equations, J^T J and
 // the information matrices of the fits. The rows are gathered into a chunk on the stack
 // and added as one matrix product when it is full: a rank-1 update per row is several
-// times slower, and keeping every row would cost 8 kRows B per sample.
+// times slower, and keeping every row would cost 8 kRows B per sample. The unweighted sum
+// is a rank-k update of its lower triangle (Eigen's triangular product kernel: on 9 rows
+// a quarter faster than the full product, on 4 rows as fast), mirrored when read.
 #ifndef MAGCAL_SRC_GRAM_SUM_H_
 #define MAGCAL_SRC_GRAM_SUM_H_
 
@@ -11,7 +13,7 @@
 
 namespace magcal::internal {
 
-// The sums over rows g_i (kRows x 1), kChunk rows per matrix product:
+// The sums over rows g_i (kRows x 1), kChunk rows per product:
 //  - kWeights = 0: gram() = sum_i g_i g_i^T, and rhs() = sum_i r_i g_i when every row
 //    came with a target r_i (the normal equations of a linear least-squares problem);
 //  - kWeights > 0: gram(k) = sum_i w_ik g_i g_i^T for k < kWeights, each row added with
@@ -58,7 +60,8 @@ class GramSum {
     if (filled_ == 0) return;
     const auto rows = rows_.leftCols(filled_);
     if constexpr (kWeights == 0) {
-      gram_[0].noalias() += rows * rows.transpose();
+      gram_[0].template selfadjointView<Eigen::Lower>().rankUpdate(rows);
+      mirrored_ = false;
       if (targeted_) rhs_.noalias() += rows * targets_.head(filled_);
     } else {
       for (int k = 0; k < kWeights; ++k) {
@@ -71,6 +74,12 @@ class GramSum {
   const Matrix& gram(int k = 0) {
     assert(k >= 0 && k < (kWeights > 0 ? kWeights : 1));
     flush();
+    if constexpr (kWeights == 0) {
+      if (!mirrored_) {
+        gram_[0] = Matrix(gram_[0].template selfadjointView<Eigen::Lower>());
+        mirrored_ = true;
+      }
+    }
     return gram_[k];
   }
 
@@ -93,6 +102,7 @@ class GramSum {
   Eigen::Matrix<double, kChunk, 1> targets_;
   int filled_ = 0;
   bool targeted_ = false, untargeted_ = false;
+  bool mirrored_ = true;  // kWeights = 0: the upper triangle copied from the lower
 };
 
 }  // namespace magcal::internal

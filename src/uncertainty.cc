@@ -7,6 +7,8 @@
 #include <cassert>
 #include <cmath>
 
+#include "gram_sum.h"
+
 namespace magcal::internal {
 namespace {
 
@@ -31,12 +33,7 @@ Matrix9d accumulate_information(const Eigen::Matrix3d& shape,
                                 const Eigen::Ref<const Eigen::Matrix3Xd>& directions,
                                 WeightOf weight_of) {
   const Eigen::Matrix3d shape_inverse = shape.inverse();
-  // Rank-1 updates are batched into blocks so that Eigen's triangular product kernel
-  // does the accumulation; the block lives on the stack.
-  constexpr int kBlock = 64;
-  Eigen::Matrix<double, 9, kBlock> block;
-  Matrix9d information = Matrix9d::Zero();
-  int filled = 0;
+  GramSum<9, 64> information;  // 64 rows per rank update
   for (Eigen::Index i = 0; i < directions.cols(); ++i) {
     const double weight = weight_of(i);
     if (!(weight > 0.0)) continue;
@@ -48,19 +45,12 @@ Matrix9d accumulate_information(const Eigen::Matrix3d& shape,
     // b + M u, so I - J_u (J_u^T J_u)^-1 J_u^T = n n^T with n the unit normal, which is
     // along M^-1 u. Only the residual's normal component informs theta.
     const Eigen::Vector3d normal = (shape_inverse * u).normalized();
-    auto column = block.col(filled);
+    Vector9d column;
     column.head<3>() = normal;
     column.tail<6>() = shape_jacobian(u).transpose() * normal;
-    column *= std::sqrt(weight);
-    if (++filled == kBlock) {
-      information.selfadjointView<Eigen::Lower>().rankUpdate(block);
-      filled = 0;
-    }
+    information.add(std::sqrt(weight) * column);
   }
-  if (filled > 0) {
-    information.selfadjointView<Eigen::Lower>().rankUpdate(block.leftCols(filled));
-  }
-  return information.selfadjointView<Eigen::Lower>();
+  return information.gram();
 }
 
 }  // namespace

@@ -41,7 +41,7 @@ TEST(GramSum, MatchesTheSumsOfOuterProducts) {
         for (int k = 0; k < g.size(); ++k) g(k) = normal(random);
         const double r = normal(random), w = uniform(random);
         plain.add(g);
-        if (i == count / 2) plain.flush();  // a flush part-way changes only the order
+        if (i == count / 2) plain.gram();  // read part-way: only the order changes
         targeted.add(g, r);
         weighted.add_weighted(g, {w, w * w});
         gram += g * g.transpose();

@@ -36,17 +36,6 @@ bool usable(const Eigen::Vector3d& v) {
   return n > 0.0 && std::isfinite(n);
 }
 
-// v = G(u)^T k for a unit k perpendicular to u: the heading error at u along k is v .
-// dtheta, and G^T = J^T M^-1 P_u with J = [I | S(u)], P_u k = k.
-Vector9d sensitivity(const Eigen::Matrix3d& shape_inverse, const Eigen::Vector3d& u,
-                     const Eigen::Vector3d& k) {
-  const Eigen::Vector3d w = shape_inverse * k;
-  Vector9d v;
-  v.head<3>() = w;
-  v.tail<6>() = shape_jacobian(u).transpose() * w;
-  return v;
-}
-
 // Mean of v_i v_i^T over the added terms (a term with no usable heading counts and adds
 // no row; an averaged term adds two).
 class FormSum {
@@ -61,19 +50,14 @@ class FormSum {
     const Eigen::Vector3d across = up.cross(u);
     const double horizontal = across.norm();
     if (!(horizontal > kMinHorizontalFraction)) return;
-    sum_.add(sensitivity(shape_inverse_, u, across / horizontal) / horizontal);
+    sum_.add(direction_sensitivity(shape_inverse_, u, across / horizontal) / horizontal);
   }
 
   // The averaged term |e|^2 / (2 cos^2 inclination) at u, vertical unknown: the two
   // directions perpendicular to u.
   void add_averaged(const Eigen::Vector3d& u, double scale) {
     count_ += 1.0;
-    Eigen::Index axis = 0;
-    u.cwiseAbs().minCoeff(&axis);
-    const Eigen::Vector3d a = u.cross(Eigen::Vector3d::Unit(axis)).normalized();
-    const Eigen::Vector3d b = u.cross(a);
-    sum_.add(scale * sensitivity(shape_inverse_, u, a));
-    sum_.add(scale * sensitivity(shape_inverse_, u, b));
+    add_direction_error_rows(shape_inverse_, u, scale, &sum_);
   }
 
   double count() const { return count_; }
@@ -83,10 +67,8 @@ class FormSum {
   }
 
  private:
-  static constexpr int kChunk = 256;
-
   Eigen::Matrix3d shape_inverse_;
-  GramSum<9, kChunk> sum_;
+  GramSum<9, kDirectionRowChunk> sum_;
   double count_ = 0.0;
 };
 
@@ -122,15 +104,8 @@ HeadingErrorForms heading_error_forms(const Ellipsoid& ellipsoid,
   const double averaged = 1.0 / (std::sqrt(2.0) * cos_dip);
   HeadingErrorForms forms;
 
-  // Whole sphere, vertical unknown: the direction error's form (the mean of G^T G, that
-  // of direction_error_quadratic_form()) over 2 cos^2 inclination.
-  {
-    static const Eigen::Matrix3Xd kSphere = fibonacci_sphere(kSphereAverageDirections);
-    FormSum sum(shape_inverse);
-    for (Eigen::Index i = 0; i < kSphere.cols(); ++i)
-      sum.add_averaged(kSphere.col(i), 1.0);
-    forms.direction = sum.mean();
-  }
+  // Whole sphere, vertical unknown: the direction error's form over 2 cos^2 inclination.
+  forms.direction = direction_error_quadratic_form(ellipsoid.shape);
   forms.sphere = forms.direction / (2.0 * cos_dip * cos_dip);
 
   // Each sample's vertical: its own where known, else the sweep axis, else none.

@@ -122,22 +122,36 @@ bool theta_covariance(const Matrix9d& information, const Eigen::MatrixXd& basis,
   return finish(true);
 }
 
-Matrix9d direction_error_quadratic_form(const Eigen::Matrix3d& shape) {
+Vector9d direction_sensitivity(const Eigen::Matrix3d& shape_inverse,
+                               const Eigen::Vector3d& u, const Eigen::Vector3d& k) {
   // For field direction u: delta h = -M^-1 (delta b + delta M u), and the angle is the
-  // part of delta h perpendicular to u (docs/bound.md). G(u) = P_u M^-1 [I3, S(u)].
+  // part of delta h perpendicular to u (docs/bound.md).
+  const Eigen::Vector3d w = shape_inverse * k;
+  Vector9d v;
+  v.head<3>() = w;
+  v.tail<6>() = shape_jacobian(u).transpose() * w;
+  return v;
+}
+
+void add_direction_error_rows(const Eigen::Matrix3d& shape_inverse,
+                              const Eigen::Vector3d& u, double scale,
+                              GramSum<9, kDirectionRowChunk>* sum) {
+  Eigen::Index axis = 0;
+  u.cwiseAbs().minCoeff(&axis);
+  const Eigen::Vector3d a = u.cross(Eigen::Vector3d::Unit(axis)).normalized();
+  const Eigen::Vector3d b = u.cross(a);
+  sum->add(scale * direction_sensitivity(shape_inverse, u, a));
+  sum->add(scale * direction_sensitivity(shape_inverse, u, b));
+}
+
+Matrix9d direction_error_quadratic_form(const Eigen::Matrix3d& shape) {
   const Eigen::Matrix3d shape_inverse = shape.inverse();
   const Eigen::Matrix3Xd& directions = sphere_average_directions();
-  Matrix9d quadratic_form = Matrix9d::Zero();
-  Eigen::Matrix<double, 3, 9> sensitivity;
+  GramSum<9, kDirectionRowChunk> sum;
   for (Eigen::Index i = 0; i < directions.cols(); ++i) {
-    const Eigen::Vector3d u = directions.col(i);
-    const Eigen::Matrix3d projected =
-        (Eigen::Matrix3d::Identity() - u * u.transpose()) * shape_inverse;
-    sensitivity.leftCols<3>() = projected;
-    sensitivity.rightCols<6>() = projected * shape_jacobian(u);
-    quadratic_form.noalias() += sensitivity.transpose() * sensitivity;
+    add_direction_error_rows(shape_inverse, directions.col(i), 1.0, &sum);
   }
-  return quadratic_form / static_cast<double>(directions.cols());
+  return sum.gram() / static_cast<double>(directions.cols());
 }
 
 double predicted_direction_error_deg(const Eigen::Vector3d& /*offset*/,

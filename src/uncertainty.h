@@ -16,6 +16,7 @@
 #include <Eigen/Core>
 
 #include "ellipsoid.h"
+#include "gram_sum.h"
 #include "magcal/calibration.h"
 #include "magcal/fit.h"
 
@@ -25,6 +26,8 @@ namespace magcal::internal {
 // sphere of field directions. 2000 points: the RMS over them differs from the exact
 // sphere average by well under 0.1 % for the smooth integrands used here.
 inline constexpr int kSphereAverageDirections = 2000;
+// Rows per matrix product of the direction error's sums (add_direction_error_rows()).
+inline constexpr int kDirectionRowChunk = 256;
 
 // `count` unit vectors (3 x count) on a Fibonacci spiral: near-uniform on the sphere,
 // deterministic. Precondition: count >= 1.
@@ -55,9 +58,23 @@ bool theta_covariance(const Matrix9d& information, const Eigen::MatrixXd& basis,
                       double sigma, double min_reciprocal_condition, Matrix9d* covariance,
                       double* reciprocal_condition);
 
+// v = G(u)^T k for a unit k perpendicular to u: to first order the calibrated direction
+// at u turns by v . dtheta along k. G(u) = P_u M^-1 [I3, S(u)] (S = shape_jacobian(),
+// ellipsoid.h), so v = [I3, S(u)]^T M^-1 k.
+Vector9d direction_sensitivity(const Eigen::Matrix3d& shape_inverse,
+                               const Eigen::Vector3d& u, const Eigen::Vector3d& k);
+
+// The two rows G(u)^T a and G(u)^T b, times scale, for a, b spanning the plane
+// perpendicular to u: their outer products sum to G(u)^T G(u) scale^2, the direction
+// error's form at u (`sum` chunked as GramSum, gram_sum.h).
+void add_direction_error_rows(const Eigen::Matrix3d& shape_inverse,
+                              const Eigen::Vector3d& u, double scale,
+                              GramSum<9, kDirectionRowChunk>* sum);
+
 // Q (9 x 9, rad^2 per unit theta^2) such that, to first order, the squared angle between
 // estimated and true calibrated direction averaged over field directions uniform on the
-// sphere is dtheta^T Q dtheta. Depends on the shape only. See docs/bound.md.
+// sphere is dtheta^T Q dtheta: the mean of G(u)^T G(u) over the kSphereAverageDirections
+// directions. Depends on the shape only. See docs/bound.md.
 Matrix9d direction_error_quadratic_form(const Eigen::Matrix3d& shape);
 
 // Predicted RMS angle, in degrees, between the estimated and true calibrated field

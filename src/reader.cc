@@ -62,25 +62,6 @@ bool starts_utf16(std::string_view line) {
                                static_cast<unsigned char>(line[1]) == 0xFF));
 }
 
-// The three values of `columns` in `fields`, NaN where a field is missing, not a finite
-// number or beyond max_abs_value: a secondary sensor never costs the primary its sample.
-Eigen::Vector3d secondary_values(const std::vector<std::string_view>& fields,
-                                 const std::optional<std::array<std::size_t, 3>>& columns,
-                                 bool decimal_comma, double max_abs_value) {
-  Eigen::Vector3d values = Eigen::Vector3d::Constant(kNaN);
-  if (!columns) return values;
-  for (int a = 0; a < 3; ++a) {
-    const std::size_t i = (*columns)[a];
-    double v = 0.0;
-    if (i < fields.size() &&
-        parse_number(fields[i], decimal_comma, &v) == NumberKind::kFinite &&
-        std::abs(v) <= max_abs_value) {
-      values[a] = v;
-    }
-  }
-  return values;
-}
-
 }  // namespace
 
 Reader::Reader(const ReadOptions& options, Role role, ReadReport* report,
@@ -225,9 +206,8 @@ bool Reader::ParseData(const std::vector<std::string_view>& fields,
   if (!ParseTime(fields, decimal_comma, &row.time_s, &problem)) {
     return Malformed(std::move(problem), ReadReport::Status::kMalformed);
   }
-  row.accel =
-      secondary_values(fields, layout.accel, decimal_comma, options_.max_abs_value);
-  row.gyro = secondary_values(fields, layout.gyro, decimal_comma, options_.max_abs_value);
+  row.accel = SecondaryValues(fields, layout.accel, decimal_comma, &accel_problems_);
+  row.gyro = SecondaryValues(fields, layout.gyro, decimal_comma, &gyro_problems_);
   if (merge_ != nullptr && !merge_->At(row.time_s, &row.accel, &row.gyro)) {
     return Fail(merge_->status(), merge_->message());
   }
@@ -238,6 +218,38 @@ bool Reader::ParseData(const std::vector<std::string_view>& fields,
   }
   ++report_.samples_read;
   return Emit(row);
+}
+
+// The three values of `columns` in `fields`, NaN where a field is missing, not a finite
+// number or beyond max_abs_value, each counted in *problems: a secondary sensor never
+// costs the primary its sample, and the message says which values it lost.
+Eigen::Vector3d Reader::SecondaryValues(
+    const std::vector<std::string_view>& fields,
+    const std::optional<std::array<std::size_t, 3>>& columns, bool decimal_comma,
+    SecondaryProblems* problems) const {
+  constexpr std::size_t kKept = 3;
+  Eigen::Vector3d values = Eigen::Vector3d::Constant(kNaN);
+  if (!columns) return values;
+  for (int a = 0; a < 3; ++a) {
+    const std::size_t i = (*columns)[a];
+    double v = 0.0;
+    std::string reason;
+    if (i >= fields.size()) {
+      reason = "no field " + std::to_string(i + 1);
+    } else {
+      const NumberKind kind = parse_number(fields[i], decimal_comma, &v);
+      if (kind == NumberKind::kFinite && std::abs(v) <= options_.max_abs_value) {
+        values[a] = v;
+        continue;
+      }
+      reason = value_problem(fields[i], i, kind, options_.max_abs_value);
+    }
+    if (problems->first.size() < kKept) {
+      problems->first.push_back(LineError{line_number_, std::move(reason)});
+    }
+    ++problems->count;
+  }
+  return values;
 }
 
 bool Reader::Emit(const Row& row) {
@@ -465,6 +477,14 @@ std::string Reader::FinishMessage(const std::string& skipped) const {
   }
   if (layout_ && layout_->time && !all_times_ && role_ == Role::kMagnetometer) {
     parts.push_back("time column dropped: some samples have no numeric time");
+  }
+  for (const auto& [problems, sensor] : {std::pair{&accel_problems_, "accelerometer"},
+                                         std::pair{&gyro_problems_, "gyroscope"}}) {
+    if (problems->count == 0) continue;
+    parts.push_back(std::to_string(problems->count) + " " + sensor +
+                    (problems->count == 1 ? " value" : " values") +
+                    " not usable, left out of those samples (" +
+                    join_errors(problems->first, problems->count) + ")");
   }
   parts.insert(parts.end(), notes_.begin(), notes_.end());
   std::string message;

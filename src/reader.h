@@ -157,6 +157,18 @@ class Reader {
   std::int64_t streamed_ = 0;
   // Said in the message once reading ends well (a second magnetometer, say).
   std::vector<std::string> notes_;
+  // Accelerometer and gyroscope values that could not be used (the sample keeps its
+  // magnetometer; that sensor's value is NaN): the first few and how many, for the
+  // message.
+  struct SecondaryProblems {
+    std::vector<LineError> first;
+    std::int64_t count = 0;
+  };
+  SecondaryProblems accel_problems_, gyro_problems_;
+  Eigen::Vector3d SecondaryValues(
+      const std::vector<std::string_view>& fields,
+      const std::optional<std::array<std::size_t, 3>>& columns, bool decimal_comma,
+      SecondaryProblems* problems) const;
 };
 
 // 1-based "2,3,4" of 0-based fields.

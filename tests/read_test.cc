@@ -100,6 +100,31 @@ TEST(ReadTest, MagnetometerColumnsFoundAmongOthers) {
   EXPECT_THAT(r.layout, HasSubstr("columns mag_x_uT,mag_y_uT,mag_z_uT (8,9,10)"));
 }
 
+// An accelerometer or gyroscope value that is not a usable number costs the sample
+// only that sensor's value (NaN), and the message names each such line and field.
+TEST(ReadTest, UnusableAccelerometerValuesAreNamed) {
+  Samples s;
+  const ReadReport r = Read(
+      "acc_x,acc_y,acc_z,gyr_x,gyr_y,gyr_z,mag_x,mag_y,mag_z\n"
+      "0,0,9.8,0,0,0,10,20,30\n"
+      "0,abc,9.8,0,0,0,11,21,31\n"
+      "0,0,nan,0,0,0,12,22,32\n"
+      "0,0,9.8,0,1e300,0,13,23,33\n",
+      &s);
+  ASSERT_TRUE(r.ok()) << r.message;
+  ASSERT_EQ(s.raw.cols(), 4);
+  EXPECT_EQ(s.raw.col(2), Eigen::Vector3d(12, 22, 32));
+  EXPECT_TRUE(std::isnan(s.accel(1, 1)));
+  EXPECT_TRUE(std::isnan(s.accel(2, 2)));
+  EXPECT_EQ(s.accel(2, 1), 9.8);  // the same sample's other axes are kept
+  EXPECT_TRUE(std::isnan(s.gyro(1, 3)));
+  EXPECT_THAT(r.message, HasSubstr("2 accelerometer values not usable, left out of those "
+                                   "samples (line 3: field 2 ('abc') is not a number; "
+                                   "line 4: non-finite value in field 3 ('nan'))"));
+  EXPECT_THAT(r.message, HasSubstr("1 gyroscope value not usable"));
+  EXPECT_THAT(r.message, HasSubstr("line 5: value in field 5 ('1e300') out of range"));
+}
+
 TEST(ReadTest, HeaderAxesInAnyOrder) {
   Samples s;
   ASSERT_TRUE(Read("mz,mx,my\n3,1,2\n", &s).ok());

@@ -20,6 +20,7 @@
 #include "gravity_heading.h"
 #include "gravity_residuals.h"
 #include "residual_structure.h"
+#include "robust_statistics.h"
 
 namespace magcal::internal {
 namespace {
@@ -408,6 +409,33 @@ Parameters start_parameters(const Data& data, const Ellipsoid& start,
   return p;
 }
 
+// Why too few samples are static, with the log's median |a| and |omega| (a stuck, unread
+// or mis-scaled sensor shows there).
+std::string too_few_static(const Eigen::Ref<const Eigen::Matrix3Xd>& accel,
+                           const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
+                           std::int64_t found, const GravityFitOptions& options) {
+  auto median_norm = [](const Eigen::Ref<const Eigen::Matrix3Xd>& series) {
+    std::vector<double> norms;
+    for (Eigen::Index i = 0; i < series.cols(); ++i) {
+      if (series.col(i).allFinite()) norms.push_back(series.col(i).norm());
+    }
+    return norms.empty() ? 0.0 : median_in_place(&norms);
+  };
+  char text[400];
+  int used = std::snprintf(
+      text, sizeof(text),
+      "%lld static samples (need %d): |a| must lie within %.3g m/s^2 "
+      "of g (%.5g; the log's median |a| is %.4g m/s^2)",
+      static_cast<long long>(found), options.min_static_samples,
+      options.static_accel_tolerance_mps2, options.gravity_mps2, median_norm(accel));
+  if (gyro.cols() == accel.cols() && gyro.cols() > 0 && used > 0) {
+    std::snprintf(text + used, sizeof(text) - static_cast<std::size_t>(used),
+                  " and the rate below %.3g rad/s (median |omega| %.3g rad/s)",
+                  options.static_rate_tolerance_radps, median_norm(gyro));
+  }
+  return std::string(text) + ": hold the device still at several headings";
+}
+
 // The guard's sentence for static samples whose headings do not turn.
 std::string unturned(double spread) {
   return "the static samples' headings do not turn (circular variance " +
@@ -523,17 +551,17 @@ GravityFitResult fit_with_gravity(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   result.accel_noise_mps2 = data.sigma_a;
   if (result.static_samples < options.min_static_samples) {
     set_status(GravityFitStatus::kTooFewStatic,
-               std::to_string(result.static_samples) + " static samples (need " +
-                   std::to_string(options.min_static_samples) +
-                   "): hold the device still (|a| within " +
-                   std::to_string(options.static_accel_tolerance_mps2) +
-                   " m/s^2 of g) at several headings",
-               &result);
+               too_few_static(accel, gyro, result.static_samples, options), &result);
     return result;
   }
   if (!(data.sigma_m > 0.0) || !(data.sigma_a > 0.0)) {
-    set_status(GravityFitStatus::kInvalidInput,
-               "the sensor noise could not be estimated: give it", &result);
+    set_status(
+        GravityFitStatus::kInvalidInput,
+        std::string("the ") +
+            (data.sigma_m > 0.0 ? "accelerometer's" : "magnetometer's") +
+            " noise could not be estimated: its readings do not change from sample "
+            "to sample (a sensor stuck or not read, or values repeated)",
+        &result);
     return result;
   }
   result.dip_fixed = !std::isnan(options.known_inclination_deg);

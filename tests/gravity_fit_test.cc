@@ -134,6 +134,22 @@ TEST(GravityFit, RefusesWithoutStaticSamples) {
                        magnitude_only(sim.raw).ellipsoid, GravityFitOptions());
   EXPECT_EQ(fit.status, GravityFitStatus::kTooFewStatic);
   EXPECT_NE(fit.message.find("static"), std::string::npos);
+  // The message gives the log's median |a| (10.39 here, with the 3 m/s^2 along x), so
+  // that a stuck, unread or mis-scaled accelerometer shows, and the gyroscope's median
+  // rate.
+  EXPECT_NE(fit.message.find("the log's median |a| is 10.39"), std::string::npos)
+      << fit.message;
+  EXPECT_NE(fit.message.find("median |omega|"), std::string::npos) << fit.message;
+  // An accelerometer whose readings never change (stuck, or never read) is named.
+  const Eigen::Matrix3Xd stuck =
+      Eigen::Vector3d(0.0, 0.0, 9.80665).replicate(1, sim.raw.cols());
+  const GravityFitResult stuck_fit =
+      fit_with_gravity(sim.raw, stuck, sim.gyro_radps, weights,
+                       magnitude_only(sim.raw).ellipsoid, GravityFitOptions());
+  EXPECT_EQ(stuck_fit.status, GravityFitStatus::kInvalidInput);
+  EXPECT_NE(stuck_fit.message.find("accelerometer's noise could not be estimated"),
+            std::string::npos)
+      << stuck_fit.message;
 }
 
 TEST(GravityFit, BadInputIsNamed) {

@@ -671,6 +671,20 @@ std::vector<BadInput> BadInputs() {
       {"--accel, the input has no time column", write(good), {"--accel", "INPUT"}},
       {"one NaN line", write(one_bad("1.0,nan,2.0")), {}},
       {"one NaN line, --strict", write(one_bad("1.0,nan,2.0")), {"--strict"}},
+      {"accelerometer values `nan`, `1e308`, `abc` on three lines",
+       [](const fs::path& p) {
+         // The good log with an accelerometer at rest, three of its values unusable.
+         std::istringstream lines(GoodLog());
+         std::string line, t;
+         std::getline(lines, line);
+         t = line + ",acc_x,acc_y,acc_z\n";
+         const char* bad[] = {",nan,0,9.8", ",0,1e308,9.8", ",0,0,abc"};
+         for (int i = 0; std::getline(lines, line); ++i) {
+           t += line + (i >= 4 && i < 7 ? bad[i - 4] : ",0,0,9.8") + "\n";
+         }
+         Spit(p, t);
+       },
+       {}},
       {"a 1e308 value", write(one_bad("1e308,2.0,3.0")), {}},
       {"ragged line (2 fields)", write(one_bad("1.0,2.0")), {}},
       {"ragged line, --strict", write(one_bad("1.0,2.0")), {"--strict"}},

@@ -47,6 +47,7 @@ add_library(magcal
   subsample.cc
   refine.cc
   gravity_choice.cc
+  gravity_covariance.cc
   gravity_heading.cc
   gravity_fit.cc
   gravity_fit_cost.cc

@@ -7,7 +7,6 @@
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
-#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -16,10 +15,10 @@
 #include <vector>
 
 #include "ceres_loss.h"
+#include "gravity_covariance.h"
 #include "gravity_fit_cost.h"
 #include "gravity_heading.h"
 #include "gravity_residuals.h"
-#include "residual_structure.h"
 #include "robust_statistics.h"
 
 namespace magcal::internal {
@@ -29,8 +28,6 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegToRad = kPi / 180.0;
 // Median of the chi-square distribution with 3 degrees of freedom.
 constexpr double kChiSquare3Median = 2.365974;
-// The parameter count: b (3), W's upper triangle (6), the rotation (3), the dip (1).
-constexpr int kParameters = 13;
 // Ceres tolerances as in refine.cc: the estimate must be converged to well under its
 // standard deviation (a relative cost change of 1e-10 leaves it about 0.001 sigma away
 // at N = 14326).
@@ -117,77 +114,10 @@ Eigen::VectorXd dip_residuals(const Data& data, const Sigmas& sigmas,
 struct Solve {
   ceres::Solver::Summary summary;
   bool covariance_ok = false;
-  Eigen::MatrixXd covariance;  // kParameters x kParameters, gravity_fit.h's order
+  Eigen::MatrixXd covariance;  // 13 x 13 (kGravityParameters), gravity_fit.h's order
   Eigen::MatrixXd structured;  // the same with the time-block sandwich's share
   double time_z = 0.0;
 };
-
-// The map from gravity_fit.h's 13 parameters to Ceres' 14 ambient ones at p: Ceres'
-// quaternion tangent is half the rotation vector (Plus = [cos|d|, sin|d| d^] * q).
-Eigen::Matrix<double, kAmbientParameters, kParameters> tangent_map(const Parameters& p) {
-  Eigen::Matrix<double, kAmbientParameters, kParameters> tangent;
-  tangent.setZero();
-  tangent.topLeftCorner<9, 9>().setIdentity();
-  tangent.block<4, 3>(9, 9) = 0.5 * quaternion_plus_jacobian(p.rotation);
-  tangent(13, 12) = 1.0;
-  return tangent;
-}
-
-// The covariance of gravity_fit.h's order from the Gauss-Newton information at p
-// (the loss-corrected J^T J, as ceres::Covariance; tangent_map()).
-// False when the information is singular (reciprocal condition below 1e-14, Ceres'
-// default).
-bool parameter_covariance(const GravityCostInput& input, const Parameters& p,
-                          bool dip_free, Eigen::MatrixXd* covariance) {
-  AmbientMatrix jtj;
-  AmbientRow jtr;
-  double cost = 0.0;
-  if (!accumulate_normal_equations(input, 0, input.raw->cols(), p, &jtj, &jtr, &cost))
-    return false;
-  const auto tangent = tangent_map(p);
-  const int size = dip_free ? kParameters : kParameters - 1;
-  const Eigen::MatrixXd information =
-      (tangent.transpose() * jtj * tangent).topLeftCorner(size, size);
-  // Scaled to a unit diagonal, so that the test does not depend on the raw units.
-  const Eigen::VectorXd diagonal = information.diagonal();
-  if (!(diagonal.minCoeff() > 0.0)) return false;
-  const Eigen::VectorXd scale = diagonal.cwiseSqrt().cwiseInverse();
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(
-      scale.asDiagonal() * information * scale.asDiagonal());
-  const Eigen::VectorXd values = eigen.eigenvalues();
-  if (!(values.minCoeff() > 1e-14 * values.maxCoeff())) return false;
-  covariance->setZero(kParameters, kParameters);
-  covariance->topLeftCorner(size, size) =
-      scale.asDiagonal() * eigen.eigenvectors() * values.cwiseInverse().asDiagonal() *
-      eigen.eigenvectors().transpose() * scale.asDiagonal();
-  return covariance->allFinite();
-}
-
-// The time-block sandwich's share (gravity_fit.h, structured_covariance) into *out.
-void add_time_structure(const GravityCostInput& input, const Parameters& p,
-                        const GravityFitOptions& options, Solve* out) {
-  out->structured = out->covariance;
-  const int blocks = static_cast<int>(std::min<Eigen::Index>(
-      options.time_blocks, std::max<Eigen::Index>(1, input.raw->cols() / 2)));
-  AmbientMatrix outer;
-  if (blocks <= kParameters || !block_score_outer(input, p, blocks, &outer)) return;
-  const auto tangent = tangent_map(p);
-  const Eigen::MatrixXd& c = out->covariance;
-  const Eigen::MatrixXd middle = tangent.transpose() * outer * tangent;
-  const Eigen::MatrixXd sandwich = static_cast<double>(blocks) /
-                                   static_cast<double>(blocks - kParameters) * c *
-                                   middle * c;
-  // Sizes in the information metric: tr(C^+ S) against tr(C^+ C), the pseudo-inverse
-  // leaving out a fixed dip's zero row.
-  const Eigen::MatrixXd information = c.completeOrthogonalDecomposition().pseudoInverse();
-  const double white_size = (information * c).trace();
-  const double time_size = (information * sandwich).trace();
-  if (!(white_size > 0.0) || !std::isfinite(time_size)) return;
-  out->time_z = (time_size / white_size - 1.0) /
-                std::sqrt(2.0 / static_cast<double>(blocks - kParameters));
-  out->structured =
-      c + ramp(out->time_z, options.structure_significance) * (sandwich - c);
-}
 
 Solve solve(const Data& data, const Sigmas& sigmas, const GravityFitOptions& options,
             bool dip_free, bool want_covariance, Parameters* p) {
@@ -225,8 +155,13 @@ Solve solve(const Data& data, const Sigmas& sigmas, const GravityFitOptions& opt
   Solve out;
   ceres::Solve(solver, &problem, &out.summary);
   if (want_covariance && out.summary.termination_type == ceres::CONVERGENCE)
-    out.covariance_ok = parameter_covariance(input, *p, dip_free, &out.covariance);
-  if (out.covariance_ok) add_time_structure(input, *p, options, &out);
+    out.covariance_ok = joint_covariance(input, *p, dip_free, &out.covariance);
+  if (out.covariance_ok) {
+    const TimeStructure time = joint_time_structure(
+        input, *p, options.time_blocks, options.structure_significance, out.covariance);
+    out.structured = time.structured;
+    out.time_z = time.z;
+  }
   return out;
 }
 

@@ -4,14 +4,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include "gravity_covariance.h"
 #include "gravity_fit_cost.h"
 
 namespace magcal::internal {
 namespace {
 
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-// The parameter count: b (3), W's upper triangle (6), the rotation (3), the dip (1).
-constexpr int kParameters = 13;
 
 // The horizontal axes (e1, e2) of the heading about down.
 void heading_axes(const Eigen::Vector3d& down, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
@@ -47,7 +46,7 @@ Eigen::MatrixXd heading_jacobian(const StaticView& data, const Parameters& p) {
   const auto n = static_cast<Eigen::Index>(data.static_index.size());
   const Eigen::Matrix3d r = p.alignment();
   const Eigen::Matrix3d a = r * p.soft_iron();
-  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(n, kParameters);
+  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(n, kGravityParameters);
   for (Eigen::Index k = 0; k < n; ++k) {
     Eigen::Vector3d e1, e2;
     heading_axes(data.down.col(k), &e1, &e2);

@@ -45,6 +45,11 @@ Eigen::Vector3d calibrated_direction(const Eigen::Matrix3d& shape_inverse,
 constexpr double kSweepHoleDeg = 15.0;
 constexpr int kSweepSectors = 12;
 constexpr double kBandMaxFlatness = 0.7;
+// Below this many samples AttitudesOfUse::kAuto does not take a band for a sweep: the
+// start's directions of a sparse full sphere can pass both tests by chance (over 100
+// draws of a full tumble with 2-5 % noise: 9-17 of them at 30-60 samples, 3-4 at 80,
+// none at 100, 150 or 300). A single circle (the coverage's) is taken at any count.
+constexpr Eigen::Index kMinAutoSweepSamples = 100;
 
 // What one pass over the start's directions says about a band around their axis.
 struct Band {
@@ -110,11 +115,13 @@ HeadingSetup::HeadingSetup(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   const Band band = verticals_.cols() == 0 && attitudes != AttitudesOfUse::kAny
                         ? find_band(raw, start, start_coverage)
                         : Band();
-  // kAuto takes a band only with its hole empty; kLevel (the user's word) any band.
+  // kAuto takes a band only with its hole empty, from enough samples to tell it from a
+  // sparse sphere; kLevel (the user's word) any band.
+  const bool sweep = band.hole_empty &&
+                     (start_coverage.single_axis || raw.cols() >= kMinAutoSweepSamples);
   const std::optional<Eigen::Vector3d> axis =
-      band.hole_empty || attitudes == AttitudesOfUse::kLevel ? band.axis : std::nullopt;
-  level_sweep_possible_ =
-      attitudes == AttitudesOfUse::kAuto && band.axis && !band.hole_empty;
+      sweep || attitudes == AttitudesOfUse::kLevel ? band.axis : std::nullopt;
+  level_sweep_possible_ = attitudes == AttitudesOfUse::kAuto && band.axis && !sweep;
   if (attitudes == AttitudesOfUse::kLevel && verticals_.cols() == 0 && !axis &&
       warning_.empty()) {
     warning_ =

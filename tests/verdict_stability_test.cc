@@ -130,22 +130,25 @@ TEST(VerdictStability, SparseSphereIsNotTakenForASweep) {
   // visit every sector of azimuth about it. It is not a band (its directions spread as
   // much along that axis as across it): the verdict is over every attitude, and a
   // refusal does not suggest --attitudes level. Before the band had to be flat, 10 of
-  // these 40 draws were judged over a sweep (and draw 1 of 40 samples was accepted at
-  // 1.5 deg over the sweep, 2.3 deg over every attitude), and 30 refusals suggested
-  // --attitudes level. At 40 samples 5 of 20 draws are still taken for a sweep: their
-  // start's directions are as flat as a sweep's (0.52-0.68).
+  // these 40 draws of 80 and 200 samples were judged over a sweep (and draw 1 of 40
+  // samples was accepted at 1.5 deg over the sweep, 2.3 deg over every attitude), and 30
+  // refusals suggested --attitudes level. Below 100 samples a sphere's start can be as
+  // flat as a sweep's (0.52-0.68 at 40), so there kAuto takes no band at all (5 of the
+  // 20 draws of 40 were still judged over a sweep with the flatness test alone); the
+  // level hint may then be given, since a short vehicle log looks the same.
   SimulationOptions options = motion(Trajectory::kTumble);
   int sweeps = 0, hints = 0;
-  for (const int samples : {80, 200}) {
+  for (const int samples : {40, 80, 200}) {
     for (int draw = 1; draw <= 20; ++draw) {
       options.samples = samples;
       options.noise_sigma = 0.05 * options.truth.field_strength;
       options.seed = static_cast<std::uint64_t>(draw);
       const FitSummary summary = fit(simulate(options).raw, FitOptions());
       const bool sweep = summary.heading_envelope != FitSummary::HeadingEnvelope::kSphere;
+      const bool hint = samples >= 80 && summary.level_sweep_possible;
       sweeps += sweep;
-      hints += summary.level_sweep_possible;
-      if (sweep || summary.level_sweep_possible) {
+      hints += hint;
+      if (sweep || hint) {
         std::printf("%d samples, draw %d: over %s, level hint %d, coverage %.0f %%\n",
                     samples, draw, to_string(summary.heading_envelope),
                     summary.level_sweep_possible, 100.0 * summary.coverage.fraction);

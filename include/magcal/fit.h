@@ -197,8 +197,9 @@ struct StabilityOptions {
 // heading error").
 enum class AttitudesOfUse {
   // What the log says: each static sample's vertical (an accelerometer), else the sweep
-  // of a log that turned about one axis with its field kept away from that axis, else
-  // every attitude.
+  // of a log that turned about one axis with its field kept away from that axis (from
+  // 100 samples, or a single circle: fewer cannot tell a sweep from a sparse sphere),
+  // else every attitude.
   kAuto,
   // The device is used as the log turned it, about the axis its field directions spread
   // least along (a vehicle, a drone on the ground): that axis is the vertical even where

@@ -38,10 +38,10 @@ Eigen::Vector3d calibrated_direction(const Eigen::Matrix3d& shape_inverse,
 // (AttitudesOfUse::kLevel, which skips the hole test). The axis is the direction the
 // directions spread least along about their mean, signed towards the band. And a band
 // is flat: along that axis the directions spread at most kBandMaxFlatness times as much
-// as along the next one. A full sphere spreads about equally along every axis (0.8-0.96
+// as along the next one. A full sphere spreads about equally along every axis (0.76-0.98
 // measured from 40 to 800 samples; a sparse one can leave a 15-degree hole and visit
-// every sector), a sweep within +-20 deg of level at inclination 60 deg 0.47-0.51, the
-// figure-eight 0.61.
+// every sector); sweeps within +-10 to +-30 deg of level at inclinations 0-70 deg give
+// 0.10-0.58 (+-20 deg at 60 deg: 0.47-0.51), the figure-eight 0.61.
 constexpr double kSweepHoleDeg = 15.0;
 constexpr int kSweepSectors = 12;
 constexpr double kBandMaxFlatness = 0.7;

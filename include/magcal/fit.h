@@ -410,9 +410,10 @@ struct FitSummary {
     kSphere,     // every attitude: the log does not say how the device will be held
   };
   HeadingEnvelope heading_envelope = HeadingEnvelope::kSphere;
-  // The log turned all round one axis, but its field came close to that axis, so that
-  // AttitudesOfUse::kAuto could not tell it from a cap and took every attitude: with
-  // kLevel (--attitudes level) the verdict would be over that sweep. The refusal says so.
+  // The log turned all round one axis, but its field came close to that axis, or it has
+  // fewer than 100 samples, so that AttitudesOfUse::kAuto could not tell it from a cap or
+  // a sparse sphere and took every attitude: with kLevel (--attitudes level) the verdict
+  // would be over that sweep. The refusal says so.
   bool level_sweep_possible = false;
   // The inclination the heading figures use, degrees, and where it came from.
   enum class InclinationSource {

@@ -168,7 +168,8 @@ double dip_row(const Eigen::Vector3d& raw, const Eigen::Vector3d& down, double s
   const double sigma = std::sqrt(variance);
   const double e = c - dip_target * p.sin_dip;
   const double r = weight_root * e / sigma;
-  // dr = weight_root (dc / sigma - e dV / (2 sigma^3)) - weight_root cos(dip) / sigma.
+  // dr = weight_root (dc / sigma - e dV / (2 sigma^3))
+  //      - weight_root dip_target cos(dip) / sigma ddip.
   const double k = weight_root * e / (2.0 * variance * sigma);
   const Eigen::Vector3d dc_dh = across / n;
   const Eigen::Vector3d dq_dh = 2.0 * (-wq.dot(unit) * across / n - c * wq_across / n);

@@ -55,14 +55,15 @@ struct MagnitudeResidual {
   double target, sigma_m, weight_root;
 };
 
-// (h^ . down - sin(dip)) / sigma_d,i(theta) times sqrt(w_i), h = R W (m - b), R from
-// the unit quaternion (w, x, y, z), sigma_d,i(theta) as in gravity_fit.h: a Sampson
-// distance. With sigma_d,i held fixed the fit would shrink the horizontal field, which
-// shrinks the noise's share of the dip residual: a pull towards the degenerate solution
-// that biased the dip by 0.2-0.9 deg on level-only data (docs/gravity.md).
+// (h^ . down - (1 + V_i) sin(dip)) / sigma_d,i(theta) times sqrt(w_i), h = R W (m - b),
+// R from the unit quaternion (w, x, y, z), sigma_d,i(theta) and V_i (dip_target = 1 +
+// V_i) as in gravity_fit.h: a Sampson distance. With sigma_d,i held fixed the fit would
+// shrink the horizontal field, which shrinks the noise's share of the dip residual: a
+// pull towards the degenerate solution that biased the dip by 0.2-0.9 deg on level-only
+// data (docs/gravity.md).
 struct DipResidual {
   DipResidual(const Eigen::Vector3d& raw, const Eigen::Vector3d& down, double sigma_m,
-              double sigma_down, double weight_root, double dip_target = 1.0)
+              double sigma_down, double weight_root, double dip_target)
       : raw(raw),
         down(down),
         sigma_m(sigma_m),
@@ -97,7 +98,7 @@ struct DipResidual {
   static ceres::CostFunction* Create(const Eigen::Vector3d& raw,
                                      const Eigen::Vector3d& down, double sigma_m,
                                      double sigma_down, double weight_root,
-                                     double dip_target = 1.0) {
+                                     double dip_target) {
     return new ceres::AutoDiffCostFunction<DipResidual, 1, 3, 6, 4, 1>(
         new DipResidual(raw, down, sigma_m, sigma_down, weight_root, dip_target));
   }

@@ -359,9 +359,9 @@ std::string too_few_static(const Eigen::Ref<const Eigen::Matrix3Xd>& accel,
   char text[400];
   int used = std::snprintf(
       text, sizeof(text),
-      "%lld static samples (need %d): |a| must lie within %.3g m/s^2 "
+      "%lld static samples (need %lld): |a| must lie within %.3g m/s^2 "
       "of g (%.5g; the log's median |a| is %.4g m/s^2)",
-      static_cast<long long>(found), options.min_static_samples,
+      static_cast<long long>(found), static_cast<long long>(options.min_static_samples),
       options.static_accel_tolerance_mps2, options.gravity_mps2, median_norm(accel));
   if (gyro.cols() == accel.cols() && gyro.cols() > 0 && used > 0) {
     std::snprintf(text + used, sizeof(text) - static_cast<std::size_t>(used),

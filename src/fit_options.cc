@@ -212,6 +212,21 @@ bool AccelerometerOptions::Validate(std::string* error) const {
   return true;
 }
 
+bool GyroscopeOptions::Validate(std::string* error) const {
+  auto fail = [error](const char* why) {
+    if (error != nullptr) *error = why;
+    return false;
+  };
+  if (!(pair_seconds > 0.0) || !std::isfinite(pair_seconds)) {
+    return fail("pair_seconds must be a positive finite number");
+  }
+  if (!(max_delay_s > 0.0) || !std::isfinite(max_delay_s)) {
+    return fail("max_delay_s must be a positive finite number");
+  }
+  if (!(max_shift_ratio > 0.0)) return fail("max_shift_ratio must be positive");
+  return true;
+}
+
 bool FitOptions::Validate(std::string* error) const {
   auto fail = [error](std::string why) {
     if (error != nullptr) *error = std::move(why);
@@ -280,6 +295,7 @@ bool FitOptions::Validate(std::string* error) const {
   if (!uncertainty.Validate(&why)) return fail("uncertainty." + why);
   if (!stability.Validate(&why)) return fail("stability." + why);
   if (!accelerometer.Validate(&why)) return fail("accelerometer." + why);
+  if (!gyroscope.Validate(&why)) return fail("gyroscope." + why);
   if (inclination_deg.has_value() &&
       !(*inclination_deg >= -90.0 && *inclination_deg <= 90.0)) {
     return fail("inclination_deg must be between -90 and 90 degrees");

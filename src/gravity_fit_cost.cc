@@ -1,10 +1,11 @@
 // The chunked residual blocks of the joint fit. The residuals: gravity_residuals.h; the
-// compression of a chunk's rows: refine.cc's ProjectionCost (the same argument).
+// compression of a chunk's rows: square_root_form.h.
 #include "gravity_fit_cost.h"
 
-#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+
+#include "square_root_form.h"
 
 namespace magcal::internal {
 namespace {
@@ -43,11 +44,9 @@ double correct(const ceres::LossFunction* loss, double r, double* residual_scale
   return rho[0];
 }
 
-// A chunk as one residual block of kAmbientParameters + 1 rows: with J^T J = V L V^T,
-// J~ = [L^1/2 V^T; 0] and r~ = [L^-1/2 V^T J^T r; e], e^2 = cost - |L^-1/2 V^T J^T r|^2,
-// so Levenberg-Marquardt sees the J^T J, J^T r and cost of one row per residual
-// (refine.cc's ProjectionCost). With a robust loss e is clamped at 0 where the
-// corrected rows explain more than the cost (then the block's cost reads high).
+// A chunk as one residual block of kAmbientParameters + 1 rows (square_root_form.h).
+// With a robust loss e is clamped at 0 where the corrected rows explain more than the
+// cost (then the block's cost reads high).
 class ChunkCost final : public ceres::CostFunction {
  public:
   ChunkCost(const GravityCostInput* input, Eigen::Index begin, Eigen::Index end)
@@ -74,27 +73,12 @@ class ChunkCost final : public ceres::CostFunction {
                                      want_jacobian ? &jtr : nullptr, &cost))
       return false;
     constexpr int kP = kAmbientParameters;
-    Eigen::Map<Eigen::Matrix<double, kP + 1, 1>> out(residuals);
-    out.setZero();
     if (!want_jacobian) {
-      out(kP) = std::sqrt(cost);
-      return true;
+      return square_root_form(AmbientMatrix(), AmbientRow::Zero(), cost, residuals,
+                              nullptr);
     }
-    const Eigen::SelfAdjointEigenSolver<AmbientMatrix> eigen(jtj);
-    const AmbientRow values = eigen.eigenvalues().cwiseMax(0.0);
-    const double floor = 1e-14 * values.maxCoeff();
-    const AmbientRow projected = eigen.eigenvectors().transpose() * jtr;
     Eigen::Matrix<double, kP + 1, kP, Eigen::RowMajor> jacobian;
-    jacobian.setZero();
-    double explained = 0.0;
-    for (int k = 0; k < kP; ++k) {
-      if (values(k) <= floor) continue;
-      const double root = std::sqrt(values(k));
-      jacobian.row(k) = root * eigen.eigenvectors().col(k).transpose();
-      out(k) = projected(k) / root;
-      explained += out(k) * out(k);
-    }
-    out(kP) = std::sqrt(std::max(0.0, cost - explained));
+    if (!square_root_form(jtj, jtr, cost, residuals, jacobian.data())) return false;
     constexpr int kStart[4] = {0, 3, 9, 13};
     constexpr int kSize[4] = {3, 6, 4, 1};
     for (int b = 0; b < 4; ++b) {
@@ -102,7 +86,7 @@ class ChunkCost final : public ceres::CostFunction {
       Eigen::Map<Eigen::Matrix<double, kP + 1, Eigen::Dynamic, Eigen::RowMajor>>(
           jacobians[b], kP + 1, kSize[b]) = jacobian.middleCols(kStart[b], kSize[b]);
     }
-    return out.allFinite() && jacobian.allFinite();
+    return true;
   }
 
  private:

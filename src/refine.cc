@@ -14,6 +14,7 @@
 
 #include "ceres_loss.h"
 #include "gram_sum.h"
+#include "square_root_form.h"
 
 namespace magcal::internal {
 namespace {
@@ -34,30 +35,7 @@ constexpr int kRowChunk = 128;
 constexpr double kGradientTolerance = 1e-14;
 constexpr double kParameterTolerance = 1e-12;
 
-// Robustified residual of one sample: r~ = sign(d) sqrt(rho(d^2)), so that 0.5 sum r~^2
-// is the robust objective, and dr~/dd = rho'(d^2) |d| / sqrt(rho(d^2)) (-> 1 at d = 0).
-inline void robustify(const ceres::LossFunction* loss, double d, double* residual,
-                      double* derivative) {
-  if (loss == nullptr) {
-    *residual = d;
-    *derivative = 1.0;
-    return;
-  }
-  double rho[3];
-  loss->Evaluate(d * d, rho);
-  const double root = std::sqrt(rho[0]);
-  *residual = std::copysign(root, d);
-  *derivative = root > 0.0 ? rho[1] * std::abs(d) / root : std::sqrt(rho[1]);
-}
-
-// A chunk of samples as one residual block of p + 1 rows, where p is the parameter
-// count. Gauss-Newton and Levenberg-Marquardt see a problem only through J^T J, J^T r
-// and r^T r; with J^T J = V L V^T the block returns
-//   jacobian  J~ = [L^1/2 V^T; 0]             (so J~^T J~ = J^T J)
-//   residual  r~ = [L^-1/2 V^T J^T r; e],      e = sqrt(r^T r - |L^-1/2 V^T J^T r|^2)
-// (so J~^T r~ = J^T r and |r~|^2 = r^T r): the same steps and costs as one residual
-// per sample, without an N x p Jacobian in Ceres (memory and bandwidth). Residual-only
-// evaluations return (0, ..., 0, |r|).
+// A chunk of samples as one residual block (square_root_form.h).
 class ProjectionCost final : public ceres::CostFunction {
  public:
   ProjectionCost(const Eigen::Ref<const Eigen::Matrix3Xd>* raw, Eigen::Index begin,
@@ -108,32 +86,11 @@ class ProjectionCost final : public ceres::CostFunction {
       }
     }
     if (!std::isfinite(rtr)) return false;
-    Eigen::Map<Eigen::VectorXd> out(residuals, p + 1);
-    out.setZero();
-    if (!want_jacobian) {
-      out(p) = std::sqrt(rtr);
-      return true;
-    }
-    const Eigen::MatrixXd normal = jtj.gram().topLeftCorner(p, p);
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(normal);
-    const Eigen::VectorXd values = eigen.eigenvalues().cwiseMax(0.0);
-    // Directions with no information in this chunk carry no gradient either (J^T r lies
-    // in the range of J^T J); drop them below round-off.
-    const double floor = 1e-14 * values.maxCoeff();
-    const Eigen::VectorXd projected = eigen.eigenvectors().transpose() * jtr.head(p);
-    double explained = 0.0;
-    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
-        jacobian(jacobians[0], p + 1, p);
-    jacobian.setZero();
-    for (int k = 0; k < p; ++k) {
-      if (values(k) <= floor) continue;
-      const double root = std::sqrt(values(k));
-      jacobian.row(k) = root * eigen.eigenvectors().col(k).transpose();
-      out(k) = projected(k) / root;
-      explained += out(k) * out(k);
-    }
-    out(p) = std::sqrt(std::max(0.0, rtr - explained));
-    return out.allFinite() && jacobian.allFinite();
+    if (!want_jacobian)
+      return square_root_form(Eigen::MatrixXd(), Eigen::VectorXd::Zero(p), rtr, residuals,
+                              nullptr);
+    return square_root_form(jtj.gram().topLeftCorner(p, p), jtr.head(p), rtr, residuals,
+                            jacobians[0]);
   }
 
  private:

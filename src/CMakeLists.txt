@@ -51,6 +51,7 @@ add_library(magcal
   gravity_heading.cc
   gravity_fit.cc
   gravity_fit_cost.cc
+  aided_start.cc
   robust_statistics.cc
   apply.cc
   export.cc

@@ -11,8 +11,7 @@
 #include <vector>
 
 #include "acceptance.h"
-#include "algebraic_fit.h"
-#include "direction_balance.h"
+#include "aided_start.h"
 #include "ellipsoid.h"
 #include "gravity_fit.h"
 #include "heading_error.h"
@@ -38,59 +37,6 @@ double median(std::vector<double> values) {
 double excess(double total, double noise) {
   if (!std::isfinite(total) || !std::isfinite(noise)) return 0.0;
   return std::sqrt(std::max(0.0, total * total - noise * noise));
-}
-
-// The start of the joint fit: the magnitude-only calibration when there is a usable one,
-// else the algebraic start (symmetric, else sphere).
-std::optional<Ellipsoid> joint_start(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
-                                     const FitSummary& magnitude_only,
-                                     const FitOptions& options) {
-  const bool has_calibration =
-      magnitude_only.ok() || magnitude_only.status == FitStatus::kHeadingErrorTooLarge ||
-      magnitude_only.status == FitStatus::kIllConditioned;
-  if (has_calibration && magnitude_only.calibration.Validate(nullptr)) {
-    Ellipsoid start;
-    start.centre = magnitude_only.calibration.offset;
-    const Eigen::Matrix3d shape = magnitude_only.calibration.ellipsoid_shape();
-    start.shape = 0.5 * (shape + shape.transpose());
-    return start;
-  }
-  for (const Model model : {Model::kSymmetric, Model::kSphere}) {
-    const AlgebraicFit start = algebraic_start(raw, model, options);
-    if (start.status == FitStatus::kOk) return Ellipsoid(start);
-  }
-  return std::nullopt;
-}
-
-// The direction balance of the start's directions (or 1), 0 where the magnitude-only
-// fit left a sample out.
-Eigen::VectorXd joint_weights(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
-                              const Ellipsoid& start, const FitSummary& magnitude_only,
-                              const FitOptions& options) {
-  Eigen::VectorXd weights = Eigen::VectorXd::Ones(raw.cols());
-  if (options.weighting == Weighting::kDirectionBalanced) {
-    Eigen::Matrix3Xd directions;
-    project_all(raw, start, nullptr, &directions);
-    weights = direction_balance_weights(directions, options.balance);
-  }
-  for (const auto* left_out :
-       {&magnitude_only.outlier_indices, &magnitude_only.saturated_indices}) {
-    for (const std::int64_t i : *left_out) {
-      if (i >= 0 && i < weights.size()) weights(i) = 0.0;
-    }
-  }
-  return weights;
-}
-
-// Covariance of theta (b, M upper 6; ellipsoid.h) at unit field from the joint fit's
-// (b, W upper 6): M = W^-1, so dM = -M dW M.
-Matrix9d theta_covariance_of(const Eigen::MatrixXd& joint, const Eigen::Matrix3d& shape) {
-  Matrix9d jacobian = Matrix9d::Identity();
-  for (int k = 0; k < 6; ++k) {
-    const Eigen::Matrix3d basis = symmetric_from_upper(Vector6d::Unit(k));
-    jacobian.block<6, 1>(3, 3 + k) = upper_triangle(-shape * basis * shape);
-  }
-  return jacobian * joint.topLeftCorner<9, 9>() * jacobian.transpose();
 }
 
 // The joint fit's figures in FitSummary::gravity.

@@ -52,6 +52,10 @@ add_library(magcal
   gravity_fit.cc
   gravity_fit_cost.cc
   aided_start.cc
+  gyro_pairs.cc
+  gyro_fit_cost.cc
+  gyro_fit.cc
+  gyro_choice.cc
   robust_statistics.cc
   apply.cc
   export.cc

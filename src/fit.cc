@@ -16,6 +16,7 @@
 #include "direction_balance.h"
 #include "ellipsoid.h"
 #include "gravity_choice.h"
+#include "gyro_choice.h"
 #include "heading_error.h"
 #include "heading_setup.h"
 #include "model_selection.h"
@@ -354,9 +355,27 @@ FitSummary fit(const Samples& samples, const FitOptions& options) {
     }
   }
   FitSummary summary = fit_with(samples.raw, inertial, with_units);
-  if (inertial.accel == nullptr) return summary;
-  return internal::choose_with_gravity(samples.raw, inertial, samples.accel_units,
-                                       with_units, std::move(summary));
+  if (inertial.accel != nullptr) {
+    summary = internal::choose_with_gravity(samples.raw, inertial, samples.accel_units,
+                                            with_units, std::move(summary));
+  }
+  if (!options.gyroscope.use || !samples.has_gyro() ||
+      samples.gyro.cols() != samples.raw.cols()) {
+    return summary;
+  }
+  const double to_radps = internal::gyro_to_radps(samples.gyro_units);
+  if (samples.time_s.size() != static_cast<std::size_t>(samples.raw.cols()) ||
+      !(to_radps > 0.0)) {
+    summary.gyroscope.attempted = true;
+    summary.gyroscope.reason =
+        samples.time_s.empty()
+            ? "not used: the log has no time column (t, time, t_s, time_ms...)"
+            : "not used: the gyroscope's unit is not known (name it in the column, e.g. "
+              "gyr_x_dps or gyr_x_radps)";
+    return summary;
+  }
+  return internal::choose_with_gyro(samples.raw, to_radps * samples.gyro, samples.time_s,
+                                    with_units, std::move(summary));
 }
 
 }  // namespace magcal

@@ -1,0 +1,252 @@
+// The gyroscope-aided fit's rows and chunked residual blocks (gyro_fit_cost.h).
+#include "gyro_fit_cost.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "gram_sum.h"
+#include "gravity_fit_cost.h"
+#include "square_root_form.h"
+
+namespace magcal::internal {
+namespace {
+
+// Samples per residual block (as gravity_fit_cost.cc), and rows per product of J^T J.
+constexpr Eigen::Index kChunk = 1024;
+constexpr int kRowChunk = 128;
+using GyroGram = GramSum<kGyroParameters, kRowChunk>;
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d s;
+  s << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return s;
+}
+
+Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v) {
+  const double angle = v.norm();
+  if (angle < 1e-12) return Eigen::Matrix3d::Identity() + skew(v);
+  return Eigen::AngleAxisd(angle, v / angle).toRotationMatrix();
+}
+
+// The columns E_k x for W's upper-triangle basis matrices E_k (xx xy xz yy yz zz).
+Eigen::Matrix<double, 3, 6> basis_times(const Eigen::Vector3d& x) {
+  Eigen::Matrix<double, 3, 6> out;
+  out << x(0), x(1), x(2), 0.0, 0.0, 0.0,  //
+      0.0, x(0), 0.0, x(1), x(2), 0.0,     //
+      0.0, 0.0, x(0), 0.0, x(1), x(2);
+  return out;
+}
+
+// The parameters as gravity_fit_cost.h's magnitude_row reads them (no rotation, no dip).
+RowParameters magnitude_parameters(const GyroParameters& p) {
+  Parameters q;
+  q.offset = p.offset;
+  q.upper = p.upper;
+  return RowParameters(q);
+}
+
+// Adds a scaled row r (gradient g) robustified to the sums.
+void add_row(const ceres::LossFunction* loss, double r, const GyroRow& g, GyroGram* jtj,
+             GyroRow* jtr, double* cost) {
+  double residual, scale;
+  robustify(loss, r, &residual, &scale);
+  *cost += residual * residual;
+  if (jtj == nullptr && jtr == nullptr) return;
+  const GyroRow row = scale * g;
+  if (jtj != nullptr) jtj->add(row, residual);
+  if (jtr != nullptr && jtj == nullptr) *jtr += residual * row;
+}
+
+// The chunk of samples [begin, end) and its pairs as one block of 14 rows.
+class GyroChunkCost final : public ceres::CostFunction {
+ public:
+  GyroChunkCost(const GyroCostInput* input, Eigen::Index begin, Eigen::Index end,
+                std::size_t pair_begin, std::size_t pair_end)
+      : input_(input),
+        begin_(begin),
+        end_(end),
+        pair_begin_(pair_begin),
+        pair_end_(pair_end) {
+    set_num_residuals(kGyroParameters + 1);
+    *mutable_parameter_block_sizes() = {3, 6, 1, 3};
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    GyroParameters p;
+    p.offset = Eigen::Map<const Eigen::Vector3d>(parameters[0]);
+    p.upper = Eigen::Map<const Eigen::Matrix<double, 6, 1>>(parameters[1]);
+    p.delay = parameters[2][0];
+    p.bias = Eigen::Map<const Eigen::Vector3d>(parameters[3]);
+    const bool want_jacobian =
+        jacobians != nullptr && std::any_of(jacobians, jacobians + 4,
+                                            [](const double* j) { return j != nullptr; });
+    GyroMatrix jtj;
+    GyroRow jtr;
+    double cost = 0.0;
+    if (!accumulate_gyro_normal_equations(*input_, begin_, end_, pair_begin_, pair_end_,
+                                          p, want_jacobian ? &jtj : nullptr,
+                                          want_jacobian ? &jtr : nullptr, &cost))
+      return false;
+    constexpr int kP = kGyroParameters;
+    if (!want_jacobian) {
+      return square_root_form(GyroMatrix(), GyroRow::Zero(), cost, residuals, nullptr);
+    }
+    Eigen::Matrix<double, kP + 1, kP, Eigen::RowMajor> jacobian;
+    if (!square_root_form(jtj, jtr, cost, residuals, jacobian.data())) return false;
+    constexpr int kStart[4] = {0, 3, 9, 10};
+    constexpr int kSize[4] = {3, 6, 1, 3};
+    for (int b = 0; b < 4; ++b) {
+      if (jacobians[b] == nullptr) continue;
+      Eigen::Map<Eigen::Matrix<double, kP + 1, Eigen::Dynamic, Eigen::RowMajor>>(
+          jacobians[b], kP + 1, kSize[b]) = jacobian.middleCols(kStart[b], kSize[b]);
+    }
+    return true;
+  }
+
+ private:
+  const GyroCostInput* input_;
+  Eigen::Index begin_, end_;
+  std::size_t pair_begin_, pair_end_;
+};
+
+// The first pair whose first sample is at or after `sample`.
+std::size_t first_pair_from(const std::vector<GyroPair>& pairs, Eigen::Index sample) {
+  return static_cast<std::size_t>(
+      std::lower_bound(pairs.begin(), pairs.end(), sample,
+                       [](const GyroPair& pair, Eigen::Index s) { return pair.i < s; }) -
+      pairs.begin());
+}
+
+}  // namespace
+
+Eigen::Matrix3d GyroParameters::soft_iron() const {
+  Eigen::Matrix3d w;
+  w << upper(0), upper(1), upper(2), upper(1), upper(3), upper(4), upper(2), upper(4),
+      upper(5);
+  return w;
+}
+
+GyroRow GyroParameters::vector() const {
+  GyroRow v;
+  v << offset, upper, delay, bias;
+  return v;
+}
+
+Eigen::Vector3d rotation_rows(const GyroCostInput& input, const GyroPair& pair,
+                              const GyroParameters& p,
+                              Eigen::Matrix<double, 3, kGyroParameters>* jacobian) {
+  const Eigen::Matrix3d w = p.soft_iron();
+  const Eigen::Vector3d xi = input.raw->col(pair.i) - p.offset;
+  const Eigen::Vector3d xj = input.raw->col(pair.j) - p.offset;
+  const Eigen::Vector3d rate_i = input.gyro->col(pair.i) - p.bias;
+  const Eigen::Vector3d rate_j = input.gyro->col(pair.j) - p.bias;
+  const Eigen::Matrix3d ei = exp_rotation(rate_i * p.delay);
+  const Eigen::Matrix3d ej = exp_rotation(-rate_j * p.delay);
+  const Eigen::Matrix3d a =
+      exp_rotation(pair.bias_jacobian * (p.bias - input.beta0)) * pair.turn;
+  const Eigen::Matrix3d q = ej * a * ei;
+  const Eigen::Vector3d vi = w * xi;
+  const Eigen::Vector3d e = ei * vi;
+  const Eigen::Vector3d u = a * e;
+  const Eigen::Vector3d qv = ej * u;
+  const double scale = 1.0 / input.sigma_r;
+  if (jacobian != nullptr) {
+    jacobian->block<3, 3>(0, 0) = scale * (q * w - w);
+    jacobian->block<3, 6>(0, 3) = scale * (basis_times(xj) - q * basis_times(xi));
+    jacobian->col(9) = scale * (rate_j.cross(qv) - ej * a * rate_i.cross(e));
+    jacobian->block<3, 3>(0, 10) =
+        scale * (ej * skew(u) * pair.bias_jacobian - p.delay * ej * a * skew(e) +
+                 p.delay * skew(qv));
+  }
+  return scale * (w * xj - qv);
+}
+
+void gyro_residuals(const GyroCostInput& input, const GyroParameters& p,
+                    Eigen::VectorXd* magnitude, Eigen::Matrix3Xd* rotation) {
+  const Eigen::Index n = input.raw->cols();
+  const Eigen::Matrix3d w = p.soft_iron();
+  magnitude->resize(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d h = w * (input.raw->col(i) - p.offset);
+    const double norm = h.norm();
+    (*magnitude)(i) = (norm - 1.0) * norm / (w * h).norm();
+  }
+  GyroCostInput unscaled = input;
+  unscaled.sigma_r = 1.0;
+  rotation->resize(3, static_cast<Eigen::Index>(input.pairs->size()));
+  for (std::size_t k = 0; k < input.pairs->size(); ++k) {
+    rotation->col(static_cast<Eigen::Index>(k)) =
+        rotation_rows(unscaled, (*input.pairs)[k], p, nullptr);
+  }
+}
+
+bool accumulate_gyro_normal_equations(const GyroCostInput& input, Eigen::Index begin,
+                                      Eigen::Index end, std::size_t pair_begin,
+                                      std::size_t pair_end, const GyroParameters& p,
+                                      GyroMatrix* jtj, GyroRow* jtr, double* cost) {
+  const RowParameters magnitude = magnitude_parameters(p);
+  std::unique_ptr<GyroGram> gram;
+  if (jtj != nullptr) gram = std::make_unique<GyroGram>();
+  if (jtr != nullptr) jtr->setZero();
+  *cost = 0.0;
+  AmbientRow ambient;
+  GyroRow g = GyroRow::Zero();
+  for (Eigen::Index i = begin; i < end; ++i) {
+    const double weight = (*input.weights)(i);
+    if (!(weight > 0.0)) continue;
+    const double r = magnitude_row(input.raw->col(i), 1.0, input.sigma_m,
+                                   std::sqrt(weight), magnitude, &ambient);
+    g.head<9>() = ambient.head<9>();
+    add_row(input.loss, r, g, gram.get(), jtr, cost);
+  }
+  Eigen::Matrix<double, 3, kGyroParameters> rows;
+  for (std::size_t k = pair_begin; k < pair_end; ++k) {
+    const GyroPair& pair = (*input.pairs)[k];
+    const double root = std::sqrt(pair.weight);
+    Eigen::Vector3d r = root * rotation_rows(input, pair, p, &rows);
+    rows *= root;
+    for (int c = 0; c < 3; ++c)
+      add_row(input.loss, r(c), rows.row(c).transpose(), gram.get(), jtr, cost);
+  }
+  if (gram != nullptr) {
+    *jtj = gram->gram();
+    if (jtr != nullptr) *jtr = gram->rhs();
+  }
+  return std::isfinite(*cost) && (jtj == nullptr || jtj->allFinite()) &&
+         (jtr == nullptr || jtr->allFinite());
+}
+
+bool gyro_block_score_outer(const GyroCostInput& input, const GyroParameters& p,
+                            int blocks, GyroMatrix* outer) {
+  const Eigen::Index n = input.raw->cols();
+  outer->setZero();
+  for (int b = 0; b < blocks; ++b) {
+    const Eigen::Index begin = n * b / blocks;
+    const Eigen::Index end = n * (b + 1) / blocks;
+    GyroRow score;
+    double cost = 0.0;
+    if (!accumulate_gyro_normal_equations(
+            input, begin, end, first_pair_from(*input.pairs, begin),
+            first_pair_from(*input.pairs, end), p, nullptr, &score, &cost))
+      return false;
+    *outer += score * score.transpose();
+  }
+  return true;
+}
+
+void add_gyro_residuals(const GyroCostInput& input, GyroParameters* p,
+                        ceres::Problem* problem) {
+  const Eigen::Index n = input.raw->cols();
+  for (Eigen::Index begin = 0; begin < n; begin += kChunk) {
+    const Eigen::Index end = std::min(n, begin + kChunk);
+    problem->AddResidualBlock(
+        new GyroChunkCost(&input, begin, end, first_pair_from(*input.pairs, begin),
+                          first_pair_from(*input.pairs, end)),
+        nullptr, p->offset.data(), p->upper.data(), &p->delay, p->bias.data());
+  }
+}
+
+}  // namespace magcal::internal

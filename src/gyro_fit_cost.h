@@ -1,0 +1,92 @@
+// The gyroscope-aided fit's rows with analytic Jacobians, a chunk of samples per Ceres
+// residual block (square_root_form.h). Internal to gyro_fit.cc and its tests.
+//
+// Parameters (kGyroParameters = 13): b (3), W's upper triangle (6, xx xy xz yy yz zz as
+// gravity_residuals.h), the magnetometer's timing offset delta (1, s), the gyroscope's
+// bias beta (3, rad/s).
+//
+// Rows, each divided by its noise and robustified (square_root_form.h's robustify):
+//  - magnitude, every sample of weight w_i > 0: MagnitudeResidual (gravity_residuals.h)
+//    with target 1 and sigma_m: (|W (m_i - b)| - 1) / (sigma_m |W h^_i|) times sqrt(w_i);
+//  - rotation, every pair (gyro_pairs.h), 3 rows: (v_j - Q v_i) / sigma_r times
+//    sqrt(the pair's weight), with
+//    v = W (m - b) and
+//      Q = Exp(-w~_j delta) Exp(J_ij (beta - beta0)) turn_ij Exp(w~_i delta),
+//    w~ = w - beta the bias-corrected rate at the sample. The magnetometer's sample k
+//    holds the field at t_k + delta, when the body is C(t_k) Exp(w~_k delta): the
+//    exponentials carry the pair's end points from the gyroscope's times to the
+//    magnetometer's.
+// The Jacobian of Exp at these small angles (|J d| and |w delta| below 0.1 rad) is
+// taken as the identity; the residuals are exact, and the fit re-integrates the pairs
+// at its bias between solves, so the fixed point is the exact one.
+#ifndef MAGCAL_SRC_GYRO_FIT_COST_H_
+#define MAGCAL_SRC_GYRO_FIT_COST_H_
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "gyro_pairs.h"
+
+namespace magcal::internal {
+
+constexpr int kGyroParameters = 13;
+using GyroRow = Eigen::Matrix<double, kGyroParameters, 1>;
+using GyroMatrix = Eigen::Matrix<double, kGyroParameters, kGyroParameters>;
+
+// The estimate in the blocks Ceres sees.
+struct GyroParameters {
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  Eigen::Matrix<double, 6, 1> upper;  // W's upper triangle
+  double delay = 0.0;                 // s
+  Eigen::Vector3d bias = Eigen::Vector3d::Zero();
+
+  Eigen::Matrix3d soft_iron() const;
+  GyroRow vector() const;  // (b, upper, delta, beta)
+};
+
+// What the rows read, fixed for a solve.
+struct GyroCostInput {
+  const Eigen::Ref<const Eigen::Matrix3Xd>* raw = nullptr;
+  const Eigen::Ref<const Eigen::Matrix3Xd>* gyro = nullptr;  // rad/s
+  const Eigen::Ref<const Eigen::VectorXd>* weights = nullptr;
+  const std::vector<GyroPair>* pairs = nullptr;  // sorted by i, integrated at beta0
+  Eigen::Vector3d beta0 = Eigen::Vector3d::Zero();
+  double sigma_m = 0.0;                       // raw units
+  double sigma_r = 0.0;                       // unit field
+  const ceres::LossFunction* loss = nullptr;  // on the scaled rows; nullptr: none
+};
+
+// The unscaled residuals at p: the magnitude rows' raw-unit distance
+// (|v| - 1) / |W h^| for every sample (weights ignored) and each pair's 3-vector.
+void gyro_residuals(const GyroCostInput& input, const GyroParameters& p,
+                    Eigen::VectorXd* magnitude, Eigen::Matrix3Xd* rotation);
+
+// One pair's scaled, unrobustified 3 rows and their 3 x 13 Jacobian (exposed for the
+// derivative test).
+Eigen::Vector3d rotation_rows(const GyroCostInput& input, const GyroPair& pair,
+                              const GyroParameters& p,
+                              Eigen::Matrix<double, 3, kGyroParameters>* jacobian);
+
+// The (robustified) J^T J, J^T r and cost over the samples [begin, end) and the pairs
+// whose first sample lies there (pairs [pair_begin, pair_end)). jtj and jtr may be null.
+// False on a non-finite value.
+bool accumulate_gyro_normal_equations(const GyroCostInput& input, Eigen::Index begin,
+                                      Eigen::Index end, std::size_t pair_begin,
+                                      std::size_t pair_end, const GyroParameters& p,
+                                      GyroMatrix* jtj, GyroRow* jtr, double* cost);
+
+// sum_b g_b g_b^T over `blocks` consecutive time blocks (by sample index; a pair in the
+// block of its first sample), g_b = J_b^T r_b: the middle of the time-block sandwich.
+bool gyro_block_score_outer(const GyroCostInput& input, const GyroParameters& p,
+                            int blocks, GyroMatrix* outer);
+
+// Adds every row to problem, about 1024 samples (and their pairs) per residual block, on
+// the blocks (offset, upper, delay, bias) of p. The input must outlive the problem.
+void add_gyro_residuals(const GyroCostInput& input, GyroParameters* p,
+                        ceres::Problem* problem);
+
+}  // namespace magcal::internal
+
+#endif  // MAGCAL_SRC_GYRO_FIT_COST_H_

@@ -68,6 +68,18 @@ void noise_levels(const GyroCostInput& input, const GyroParameters& p, double* s
   *sigma_r = std::sqrt(sum / count);
 }
 
+// RMS per axis of W (m_j - m_i) over the pairs (weighted as the rotation rows).
+double change_rms(const GyroCostInput& input, const GyroParameters& p) {
+  const Eigen::Matrix3d w = p.soft_iron();
+  double sum = 0.0, count = 0.0;
+  for (const GyroPair& pair : *input.pairs) {
+    sum += pair.weight *
+           (w * (input.raw->col(pair.j) - input.raw->col(pair.i))).squaredNorm();
+    count += 3.0 * pair.weight;
+  }
+  return count > 0.0 ? std::sqrt(sum / count) : 0.0;
+}
+
 double rms_turn_deg(const std::vector<GyroPair>& pairs) {
   double sum = 0.0;
   for (const GyroPair& pair : pairs) sum += pair.angle_rad * pair.angle_rad;
@@ -131,6 +143,8 @@ const char* to_string(GyroFitStatus status) {
       return "no convergence";
     case GyroFitStatus::kDegenerate:
       return "degenerate";
+    case GyroFitStatus::kInconsistent:
+      return "inconsistent";
   }
   return "unknown";
 }
@@ -149,6 +163,7 @@ bool GyroFitOptions::Validate(std::string* error) const {
     return bad("max_delay_s must be a positive finite number");
   if (!(min_rms_turn_deg >= 0.0)) return bad("min_rms_turn_deg must not be negative");
   if (!(loss_scale > 0.0)) return bad("loss_scale must be positive");
+  if (!(max_unexplained > 0.0)) return bad("max_unexplained must be positive");
   if (outer_rounds < 1 || max_iterations < 1 || num_threads < 1)
     return bad("at least one round, iteration and thread");
   if (time_blocks < 2) return bad("at least 2 time blocks");
@@ -235,6 +250,21 @@ GyroFitResult fit_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
             .minCoeff() > 0.0)) {
     fail(GyroFitStatus::kDegenerate,
          "the gyroscope-aided soft iron is not positive definite", &result);
+    return result;
+  }
+  double magnitude_sigma = 0.0;
+  noise_levels(input, p, &magnitude_sigma, &result.rotation_sigma);
+  result.change_rms = change_rms(input, p);
+  if (result.rotation_sigma > options.max_unexplained * result.change_rms) {
+    char text[400];
+    std::snprintf(
+        text, sizeof(text),
+        "the gyroscope's rotations leave %.0f %% of how the field turns between "
+        "samples %.3g s apart (at most %.0f %%): are its axes the "
+        "magnetometer's, its unit (rad/s, deg/s) and the time column right?",
+        100.0 * result.rotation_sigma / result.change_rms, options.pairs.pair_seconds,
+        100.0 * options.max_unexplained);
+    fail(GyroFitStatus::kInconsistent, text, &result);
     return result;
   }
   if (std::abs(p.delay) > 0.99 * options.max_delay_s) {

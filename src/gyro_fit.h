@@ -46,6 +46,12 @@ struct GyroFitOptions {
   // simulator's scenarios.
   int outer_rounds = 3;
   double loss_scale = 3.0;  // Huber, in each kind's RMS
+  // The rotation rows must explain the field's turning: their RMS at most this fraction
+  // of the RMS change of the calibrated field between a pair's samples. 0.2: the
+  // gyroscope then explains 96 % of it (the BROAD trials' 0.04, a gyroscope 5 % off in
+  // scale 0.05); gyroscope axes that are not the magnetometer's, a wrong unit or time
+  // column leave most of it.
+  double max_unexplained = 0.2;
   int max_iterations = 100;
   int num_threads = 2;
   int time_blocks = 50;  // of the sandwich (UncertaintyOptions::time_blocks)
@@ -61,6 +67,7 @@ enum class GyroFitStatus {
   kTooFewPairs,    // fewer than min_pairs pairs, or they hardly turn
   kNoConvergence,  // the solver failed
   kDegenerate,     // W not positive definite, |delta| beyond its bound, no covariance
+  kInconsistent,   // the gyroscope's rotations do not explain the field's (max_unexplained)
 };
 
 const char* to_string(GyroFitStatus status);
@@ -80,6 +87,7 @@ struct GyroFitResult {
   Eigen::MatrixXd covariance;
   double magnitude_sigma = 0.0;  // RMS of the magnitude rows' distance, raw units
   double rotation_sigma = 0.0;   // RMS per axis of the rotation rows, unit field
+  double change_rms = 0.0;       // RMS per axis of v_j - v_i over the pairs, unit field
   std::int64_t pairs = 0;
   double rms_turn_deg = 0.0;  // RMS rotation angle of the pairs
   int iterations = 0;         // over all solves

@@ -69,6 +69,9 @@ GyroPairs make_gyro_pairs(const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
   const double max_step = options.max_gap_periods * out.median_period_s;
   const Eigen::Index stride = std::max<Eigen::Index>(
       1, (n + options.max_pairs - 1) / std::max<std::int64_t>(1, options.max_pairs));
+  // pair_seconds less a round-off allowance: times i / rate are a second apart to within
+  // a few ulps either way.
+  const double reach = options.pair_seconds * (1.0 - 1e-9);
   std::deque<Pending> pending;
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
   Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
@@ -87,8 +90,7 @@ GyroPairs make_gyro_pairs(const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
       }
     }
     const Eigen::Matrix3d now = orientation.toRotationMatrix();
-    while (!pending.empty() &&
-           time_s[k] - time_s[pending.front().i] >= options.pair_seconds) {
+    while (!pending.empty() && time_s[k] - time_s[pending.front().i] >= reach) {
       const Pending& begun = pending.front();
       if (weights(k) > 0.0) {
         GyroPair pair;

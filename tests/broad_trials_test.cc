@@ -7,11 +7,18 @@
 //     its mean over the draws at or below the MotionCal-like fit's;
 //   - it accepts the calibration, and the measured heading error lies within 2x of the
 //     predicted one (0.5 <= measured / predicted <= 2);
+//   - on every draw it meets issue 12's targets, the MotionCal figures of the issue's
+//     table: 0.96 deg on trial 02, 2.68 on trial 21;
 //   - with the accelerometer (issue 13) its heading error is no worse than the
-//     magnitude-only fit's by more than 10 %.
+//     magnitude-only fit's by more than 10 % (the gyroscope off in both);
+//   - with the gyroscope (docs/gyroscope.md) it is below the magnitude-only fit's on
+//     every draw, and the magnetometer's timing against the gyroscope, a property of
+//     the IMU, agrees between the two trials.
 // Skips with a message when the real data is absent.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <string>
 
@@ -30,12 +37,18 @@ using test_support::RealTrial;
 
 constexpr int kDraws = 3;
 
+// Issue 12's table: MotionCal's heading error on the trial, degrees.
+double motioncal_table_deg(BroadTrial trial) {
+  return trial == BroadTrial::k02SlowRotation ? 0.96 : 2.68;
+}
+
 // The orthogonal maximum-likelihood fit of |h| (magcal's own refinement) with plain
 // time weighting: what magcal did before the fit was direction-balanced.
 PeerFit time_weighted_peer(const Samples& samples) {
   FitOptions options;
   options.weighting = Weighting::kTime;
   options.on_poor_quality = OnPoorQuality::kWarn;
+  options.gyroscope.use = false;  // a magnitude-only peer
   const FitSummary summary = fit(samples, options);
   PeerFit peer;
   peer.method = "orthogonal ML (time-weighted)";
@@ -84,7 +97,9 @@ TEST_P(BroadTrials, BeatsThePeersAndPredictsItsError) {
         test_support::to_string(GetParam()), draw, measured, predicted,
         to_string(summary.heading_envelope), measured / predicted, peer_figures.c_str(),
         motioncal_error);
+    EXPECT_TRUE(summary.gyroscope.used) << summary.gyroscope.reason;
     EXPECT_LE(measured, best_peer) << "draw " << draw << ":" << peer_figures;
+    EXPECT_LE(measured, motioncal_table_deg(GetParam())) << "draw " << draw;
     EXPECT_GE(measured / predicted, 0.5) << "draw " << draw;
     EXPECT_LE(measured / predicted, 2.0) << "draw " << draw;
     magcal_sum += measured;
@@ -105,9 +120,11 @@ TEST_P(BroadTrials, AccelerometerNoWorseThanMagnitudeOnly) {
   for (int draw = 1; draw <= kDraws; ++draw) {
     const Samples samples = test_support::distorted_samples(
         trial, test_support::draw_distortion(static_cast<std::uint64_t>(draw)));
-    FitOptions magnitude_only;
+    FitOptions options;
+    options.gyroscope.use = false;  // the accelerometer's effect alone
+    FitOptions magnitude_only = options;
     magnitude_only.accelerometer.use = false;
-    const FitSummary with = fit(samples, FitOptions());
+    const FitSummary with = fit(samples, options);
     const FitSummary alone = fit(samples, magnitude_only);
     ASSERT_TRUE(with.ok()) << with.message;
     ASSERT_TRUE(alone.ok()) << alone.message;
@@ -121,6 +138,59 @@ TEST_P(BroadTrials, AccelerometerNoWorseThanMagnitudeOnly) {
                 with.gravity.reason.c_str(), magnitude);
     EXPECT_LE(joint, kMaxWorseRatio * magnitude) << "draw " << draw;
   }
+}
+
+// The gyroscope-aided fit against the magnitude-only one on the same draws.
+TEST_P(BroadTrials, GyroscopeBeatsMagnitudeOnly) {
+  RealTrial trial;
+  const test_support::TrialLoad load = test_support::load_broad_trial(GetParam(), &trial);
+  if (load.status == test_support::TrialStatus::kAbsent) GTEST_SKIP() << load.message;
+  ASSERT_TRUE(load.ok()) << load.message;
+  for (int draw = 1; draw <= kDraws; ++draw) {
+    const Samples samples = test_support::distorted_samples(
+        trial, test_support::draw_distortion(static_cast<std::uint64_t>(draw)));
+    FitOptions magnitude_only;
+    magnitude_only.gyroscope.use = false;
+    const FitSummary with = fit(samples, FitOptions());
+    const FitSummary alone = fit(samples, magnitude_only);
+    ASSERT_TRUE(with.ok()) << with.message;
+    ASSERT_TRUE(alone.ok()) << alone.message;
+    ASSERT_TRUE(with.gyroscope.used) << with.gyroscope.reason;
+    const double gyro =
+        test_support::heading_error_deg(trial, samples.raw, with.calibration);
+    const double magnitude =
+        test_support::heading_error_deg(trial, samples.raw, alone.calibration);
+    std::printf("%s draw %d: with the gyroscope %.3f deg (%s), magnitude-only %.3f\n",
+                test_support::to_string(GetParam()), draw, gyro,
+                with.gyroscope.reason.c_str(), magnitude);
+    EXPECT_LT(gyro, magnitude) << "draw " << draw;
+  }
+}
+
+// The magnetometer's timing against the gyroscope is the IMU's: the same on both trials
+// within 3 of their combined sigmas (with a floor of 0.1 sample periods, 1.4 ms, for what
+// the motion itself may shift).
+TEST(BroadTrialsTiming, TheTwoTrialsAgree) {
+  double delay[2], sigma[2];
+  int k = 0;
+  for (const BroadTrial which :
+       {BroadTrial::k02SlowRotation, BroadTrial::k21FastCombined}) {
+    RealTrial trial;
+    const test_support::TrialLoad load = test_support::load_broad_trial(which, &trial);
+    if (load.status == test_support::TrialStatus::kAbsent) GTEST_SKIP() << load.message;
+    ASSERT_TRUE(load.ok()) << load.message;
+    const FitSummary summary =
+        fit(test_support::distorted_samples(trial, test_support::draw_distortion(1)),
+            FitOptions());
+    ASSERT_TRUE(summary.gyroscope.used) << summary.gyroscope.reason;
+    delay[k] = summary.gyroscope.delay_ms;
+    sigma[k] = summary.gyroscope.delay_sigma_ms;
+    std::printf("%s: timing %.2f ms (sigma %.2f)\n", test_support::to_string(which),
+                delay[k], sigma[k]);
+    ++k;
+  }
+  const double allowed = std::max(1.4, 3.0 * std::hypot(sigma[0], sigma[1]));
+  EXPECT_LE(std::abs(delay[0] - delay[1]), allowed);
 }
 
 INSTANTIATE_TEST_SUITE_P(Real, BroadTrials,

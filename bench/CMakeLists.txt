@@ -19,6 +19,11 @@ target_link_libraries(gravity_benchmark PRIVATE magcal::magcal benchmark::benchm
 target_include_directories(gravity_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src
                            ${PROJECT_SOURCE_DIR}/tests)
 target_compile_features(gravity_benchmark PRIVATE cxx_std_17)
+add_executable(gyro_benchmark gyro_benchmark.cc)
+target_link_libraries(gyro_benchmark PRIVATE magcal::magcal benchmark::benchmark)
+target_include_directories(gyro_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src
+                           ${PROJECT_SOURCE_DIR}/tests)
+target_compile_features(gyro_benchmark PRIVATE cxx_std_17)
 
 # Issue 13 on BROAD trial 02's level half (recorded and homogeneous field).
 if(TARGET magcal_eval_support)

@@ -16,8 +16,9 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kRadToDeg = 180.0 / kPi;
-// Ceres tolerances: as the joint gravity fit's (gravity_fit.cc).
-constexpr double kFunctionTolerance = 1e-12;
+// Ceres tolerances. A relative cost change of 1e-10 leaves the parameters within
+// sqrt(1e-10 N) standard deviations of the optimum: 0.001 at N = 14326.
+constexpr double kFunctionTolerance = 1e-10;
 constexpr double kGradientTolerance = 1e-14;
 constexpr double kParameterTolerance = 1e-12;
 // Of the rounds before the last: a relative cost change of 1e-6 leaves the parameters
@@ -78,6 +79,19 @@ double change_rms(const GyroCostInput& input, const GyroParameters& p) {
     count += 3.0 * pair.weight;
   }
   return count > 0.0 ? std::sqrt(sum / count) : 0.0;
+}
+
+// The magnitude rows' weights: every k-th sample's weighted k when there are more than
+// `most` samples (GyroFitOptions::max_magnitude_samples), else the weights.
+Eigen::VectorXd thinned_weights(const Eigen::Ref<const Eigen::VectorXd>& weights,
+                                std::int64_t most) {
+  const Eigen::Index n = weights.size();
+  if (n <= most) return weights;
+  const Eigen::Index stride = (n + most - 1) / most;
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(n);
+  for (Eigen::Index i = 0; i < n; i += stride)
+    out(i) = static_cast<double>(stride) * weights(i);
+  return out;
 }
 
 double rms_turn_deg(const std::vector<GyroPair>& pairs) {
@@ -164,6 +178,7 @@ bool GyroFitOptions::Validate(std::string* error) const {
   if (!(min_rms_turn_deg >= 0.0)) return bad("min_rms_turn_deg must not be negative");
   if (!(loss_scale > 0.0)) return bad("loss_scale must be positive");
   if (!(max_unexplained > 0.0)) return bad("max_unexplained must be positive");
+  if (max_magnitude_samples < 1) return bad("max_magnitude_samples must be at least 1");
   if (outer_rounds < 1 || max_iterations < 1 || num_threads < 1)
     return bad("at least one round, iteration and thread");
   if (time_blocks < 2) return bad("at least 2 time blocks");
@@ -192,7 +207,9 @@ GyroFitResult fit_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   GyroCostInput input;
   input.raw = &raw;
   input.gyro = &gyro;
-  input.weights = &weights;
+  const Eigen::VectorXd thinned = thinned_weights(weights, options.max_magnitude_samples);
+  const Eigen::Ref<const Eigen::VectorXd> magnitude_weights(thinned);
+  input.weights = &magnitude_weights;
   input.loss = loss.get();
   GyroPairs pairs;
   ceres::Solver::Summary summary;
@@ -229,7 +246,10 @@ GyroFitResult fit_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
           &result);
       return result;
     }
+    const MagnitudeQuadratic quadratic = magnitude_quadratic(input, p);
+    input.quadratic = &quadratic;
     summary = solve(input, options, round + 1 == options.outer_rounds, &p);
+    input.quadratic = nullptr;  // the covariance below reads the rows
     result.iterations += static_cast<int>(summary.iterations.size()) - 1;
     if (summary.termination_type != ceres::CONVERGENCE) break;
   }

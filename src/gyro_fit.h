@@ -36,15 +36,19 @@ struct GyroFitOptions {
   GyroPairOptions pairs;
   // Largest |delta| believed, s (GyroscopeOptions::max_delay_s).
   double max_delay_s = 0.1;
+  // Most samples in the magnitude rows: beyond it every k-th, weighted k. 100,000: past
+  // it the white noise's share of the error is below 0.05 deg on a MEMS magnetometer,
+  // far below the model error the gyroscope is there for, and the stage's time stays
+  // that of 10^5 samples.
+  std::int64_t max_magnitude_samples = 100000;
   // Fewest pairs. 100: the 13 parameters then have 300 rotation rows.
   std::int64_t min_pairs = 100;
   // Least RMS rotation angle of the pairs, degrees. 5: below it the rotation rows hold
   // the gyroscope's noise and bias, not the device's turning (a log held still).
   double min_rms_turn_deg = 5.0;
   // Solves, each after re-estimating the two noise levels and re-integrating the pairs.
-  // 3: the levels change by under 1 % in the third on the BROAD trials and the
-  // simulator's scenarios.
-  int outer_rounds = 3;
+  // 2: a third moves the BROAD trials' fits by under 0.002 deg.
+  int outer_rounds = 2;
   double loss_scale = 3.0;  // Huber, in each kind's RMS
   // The rotation rows must explain the field's turning: their RMS at most this fraction
   // of the RMS change of the calibrated field between a pair's samples. 0.2: the
@@ -67,7 +71,8 @@ enum class GyroFitStatus {
   kTooFewPairs,    // fewer than min_pairs pairs, or they hardly turn
   kNoConvergence,  // the solver failed
   kDegenerate,     // W not positive definite, |delta| beyond its bound, no covariance
-  kInconsistent,   // the gyroscope's rotations do not explain the field's (max_unexplained)
+  kInconsistent,   // the gyroscope's rotations do not explain the field's
+                   // (max_unexplained)
 };
 
 const char* to_string(GyroFitStatus status);

@@ -1,6 +1,7 @@
 // The gyroscope-aided fit's rows and chunked residual blocks (gyro_fit_cost.h).
 #include "gyro_fit_cost.h"
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -110,6 +111,48 @@ class GyroChunkCost final : public ceres::CostFunction {
   const GyroCostInput* input_;
   Eigen::Index begin_, end_;
   std::size_t pair_begin_, pair_end_;
+};
+
+// The magnitude quadratic over sigma_m^2 as 9 linear rows: with hessian = V L V^T,
+// r = (L^1/2 V^T D + L^-1/2 V^T gradient) / sigma_m, so |r|^2 is the quadratic less a
+// constant (directions without information dropped).
+class QuadraticCost final : public ceres::SizedCostFunction<9, 3, 6> {
+ public:
+  QuadraticCost(const MagnitudeQuadratic& q, double sigma_m) : theta0_(q.theta0) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eigen(q.hessian);
+    const Eigen::Matrix<double, 9, 1> values = eigen.eigenvalues().cwiseMax(0.0);
+    const double floor = 1e-14 * values.maxCoeff();
+    root_.setZero();
+    shift_.setZero();
+    for (int k = 0; k < 9; ++k) {
+      if (values(k) <= floor) continue;
+      const double root = std::sqrt(values(k));
+      root_.row(k) = root / sigma_m * eigen.eigenvectors().col(k).transpose();
+      shift_(k) = eigen.eigenvectors().col(k).dot(q.gradient) / (root * sigma_m);
+    }
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override {
+    Eigen::Matrix<double, 9, 1> d;
+    d << Eigen::Map<const Eigen::Vector3d>(parameters[0]),
+        Eigen::Map<const Eigen::Matrix<double, 6, 1>>(parameters[1]);
+    Eigen::Map<Eigen::Matrix<double, 9, 1>> out(residuals);
+    out = root_ * (d - theta0_) + shift_;
+    if (jacobians != nullptr) {
+      using Rows = Eigen::Matrix<double, 9, Eigen::Dynamic, Eigen::RowMajor>;
+      if (jacobians[0] != nullptr)
+        Eigen::Map<Rows>(jacobians[0], 9, 3) = root_.leftCols<3>();
+      if (jacobians[1] != nullptr)
+        Eigen::Map<Rows>(jacobians[1], 9, 6) = root_.rightCols<6>();
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Matrix<double, 9, 1> theta0_;
+  Eigen::Matrix<double, 9, 9> root_;
+  Eigen::Matrix<double, 9, 1> shift_;
 };
 
 // The first pair whose first sample is at or after `sample`.
@@ -237,15 +280,42 @@ bool gyro_block_score_outer(const GyroCostInput& input, const GyroParameters& p,
   return true;
 }
 
+MagnitudeQuadratic magnitude_quadratic(const GyroCostInput& input,
+                                       const GyroParameters& p) {
+  const RowParameters magnitude = magnitude_parameters(p);
+  GramSum<9, kRowChunk> gram;
+  AmbientRow ambient;
+  MagnitudeQuadratic q;
+  q.theta0 = p.vector().head<9>();
+  for (Eigen::Index i = 0; i < input.raw->cols(); ++i) {
+    const double weight = (*input.weights)(i);
+    if (!(weight > 0.0)) continue;
+    const double r = magnitude_row(input.raw->col(i), 1.0, 1.0, std::sqrt(weight),
+                                   magnitude, &ambient);
+    gram.add(ambient.head<9>(), r);
+    q.cost0 += r * r;
+  }
+  q.hessian = gram.gram();
+  q.gradient = gram.rhs();
+  return q;
+}
+
 void add_gyro_residuals(const GyroCostInput& input, GyroParameters* p,
                         ceres::Problem* problem) {
   const Eigen::Index n = input.raw->cols();
+  const bool rows = input.quadratic == nullptr;
   for (Eigen::Index begin = 0; begin < n; begin += kChunk) {
     const Eigen::Index end = std::min(n, begin + kChunk);
+    const std::size_t pair_begin = first_pair_from(*input.pairs, begin);
+    const std::size_t pair_end = first_pair_from(*input.pairs, end);
+    if (!rows && pair_begin == pair_end) continue;
     problem->AddResidualBlock(
-        new GyroChunkCost(&input, begin, end, first_pair_from(*input.pairs, begin),
-                          first_pair_from(*input.pairs, end)),
-        nullptr, p->offset.data(), p->upper.data(), &p->delay, p->bias.data());
+        new GyroChunkCost(&input, rows ? begin : end, end, pair_begin, pair_end), nullptr,
+        p->offset.data(), p->upper.data(), &p->delay, p->bias.data());
+  }
+  if (!rows) {
+    problem->AddResidualBlock(new QuadraticCost(*input.quadratic, input.sigma_m), nullptr,
+                              p->offset.data(), p->upper.data());
   }
 }
 

@@ -46,6 +46,20 @@ struct GyroParameters {
   GyroRow vector() const;  // (b, upper, delta, beta)
 };
 
+// The magnitude rows' cost (sigma_m = 1, no loss) as a quadratic about theta0 = (b, W
+// upper 6):
+//   sum_i w_i d_i(theta)^2 ~ cost0 + 2 gradient' D + D' hessian D,   D = theta - theta0,
+// with the rows' J^T J as the hessian (Gauss-Newton). The solves use it in place of the
+// rows, one pass over the samples per round instead of one per evaluation: the
+// gyroscope moves the fit by a fraction of a degree from the magnitude-only start, and
+// each round re-expands about the last round's estimate, where it holds to second order.
+struct MagnitudeQuadratic {
+  Eigen::Matrix<double, 9, 1> theta0 = Eigen::Matrix<double, 9, 1>::Zero();
+  Eigen::Matrix<double, 9, 1> gradient = Eigen::Matrix<double, 9, 1>::Zero();
+  Eigen::Matrix<double, 9, 9> hessian = Eigen::Matrix<double, 9, 9>::Zero();
+  double cost0 = 0.0;
+};
+
 // What the rows read, fixed for a solve.
 struct GyroCostInput {
   const Eigen::Ref<const Eigen::Matrix3Xd>* raw = nullptr;
@@ -56,7 +70,14 @@ struct GyroCostInput {
   double sigma_m = 0.0;                       // raw units
   double sigma_r = 0.0;                       // unit field
   const ceres::LossFunction* loss = nullptr;  // on the scaled rows; nullptr: none
+  // When set, the solve's magnitude term (add_gyro_residuals) is this quadratic over
+  // sigma_m^2 instead of the rows.
+  const MagnitudeQuadratic* quadratic = nullptr;
 };
+
+// The quadratic of the magnitude rows of input about p (input.sigma_m and loss unused).
+MagnitudeQuadratic magnitude_quadratic(const GyroCostInput& input,
+                                       const GyroParameters& p);
 
 // The unscaled residuals at p: the magnitude rows' raw-unit distance
 // (|v| - 1) / |W h^| for every sample (weights ignored) and each pair's 3-vector.
@@ -83,7 +104,8 @@ bool gyro_block_score_outer(const GyroCostInput& input, const GyroParameters& p,
                             int blocks, GyroMatrix* outer);
 
 // Adds every row to problem, about 1024 samples (and their pairs) per residual block, on
-// the blocks (offset, upper, delay, bias) of p. The input must outlive the problem.
+// the blocks (offset, upper, delay, bias) of p; with input.quadratic, the pairs and the
+// quadratic alone. The input must outlive the problem.
 void add_gyro_residuals(const GyroCostInput& input, GyroParameters* p,
                         ceres::Problem* problem);
 

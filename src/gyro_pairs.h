@@ -46,7 +46,10 @@ struct GyroPairOptions {
   // A step longer than this many median sample periods breaks a stretch. 5: a reader
   // that dropped a few lines leaves the rest of the log usable.
   double max_gap_periods = 5.0;
-  std::int64_t max_pairs = 5000;
+  // 3000: neighbouring pairs share most of their path (a 1 s pair spans 100 samples at
+  // 100 Hz), so more add little (BROAD trial 02: 0.74-0.89 deg from 2000 to 5000, the
+  // subset's own scatter) and cost time.
+  std::int64_t max_pairs = 3000;
 };
 
 struct GyroPairs {

@@ -251,6 +251,23 @@ bool read_alignment_and_dip(const Json& j, bool version2, Calibration* c,
   return true;
 }
 
+// FitSummary::Gyroscope, the gyroscope-aided fit (docs/json_format.md, "fit.gyroscope").
+OrderedJson gyroscope_json(const FitSummary::Gyroscope& g) {
+  OrderedJson gyroscope;
+  gyroscope["attempted"] = g.attempted;
+  gyroscope["used"] = g.used;
+  gyroscope["status"] = g.status;
+  gyroscope["reason"] = g.reason;
+  gyroscope["pairs"] = g.pairs;
+  gyroscope["delay_ms"] = number(g.delay_ms);
+  gyroscope["delay_sigma_ms"] = number(g.delay_sigma_ms);
+  gyroscope["bias_radps"] = vector3(g.bias_radps);
+  gyroscope["pair_residual_percent"] = number(g.pair_residual_percent);
+  gyroscope["shift_deg"] = number(g.shift_deg);
+  gyroscope["shift_limit_deg"] = number(g.shift_limit_deg);
+  return gyroscope;
+}
+
 // The fit's predicted errors, the attitudes and inclination they are for, its weighting
 // and its residual's structure (docs/json_format.md).
 void write_uncertainty(const FitSummary& summary, OrderedJson* f) {
@@ -295,6 +312,7 @@ void write_uncertainty(const FitSummary& summary, OrderedJson* f) {
   gravity["predicted_heading_error_noise_deg"] =
       number(g.predicted_heading_error_noise_deg);
   (*f)["gravity"] = gravity;
+  (*f)["gyroscope"] = gyroscope_json(summary.gyroscope);
   OrderedJson stability;
   stability["checked"] = summary.stability_checked;
   stability["refit_difference_deg"] = number(summary.refit_difference_deg);

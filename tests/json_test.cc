@@ -4,12 +4,15 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <string>
+#include <vector>
 
 namespace magcal {
 namespace {
@@ -142,6 +145,62 @@ TEST(JsonTest, WarningsAreWritten) {
   std::string error;
   ASSERT_TRUE(calibration_from_json(to_json(Example(), &summary), &back, &error))
       << error;
+  ExpectSame(Example(), back);
+}
+
+// FitSummary::Gyroscope is written beside "gravity" (docs/json_format.md,
+// "fit.gyroscope"), its bias as a 3-array, a non-finite figure as null; the defaults
+// (not attempted) as they are, and the loader ignores it.
+TEST(JsonTest, GyroscopeSectionIsWritten) {
+  FitSummary summary;
+  const nlohmann::json none = nlohmann::json::parse(to_json(Example(), &summary));
+  ASSERT_TRUE(none["fit"].contains("gyroscope")) << none.dump(2);
+  const nlohmann::json& unused = none["fit"]["gyroscope"];
+  EXPECT_EQ(unused["attempted"], false);
+  EXPECT_EQ(unused["used"], false);
+  EXPECT_EQ(unused["status"], "");
+  EXPECT_EQ(unused["bias_radps"], nlohmann::json::array({0.0, 0.0, 0.0}));
+  summary.gyroscope.attempted = true;
+  summary.gyroscope.used = true;
+  summary.gyroscope.status = "ok";
+  summary.gyroscope.reason = "used: it agrees with the magnitude-only fit";
+  summary.gyroscope.pairs = 5400;
+  summary.gyroscope.delay_ms = -10.7;
+  summary.gyroscope.delay_sigma_ms = 0.2;
+  summary.gyroscope.bias_radps = Eigen::Vector3d(0.01, -0.02, 0.005);
+  summary.gyroscope.pair_residual_percent = 0.8;
+  summary.gyroscope.shift_deg = 0.4;
+  summary.gyroscope.shift_limit_deg = std::nan("");
+  const std::string text = to_json(Example(), &summary);
+  const nlohmann::json json = nlohmann::json::parse(text);
+  const nlohmann::json& g = json["fit"]["gyroscope"];
+  const std::vector<std::string> keys = {
+      "attempted",      "used",           "status",
+      "reason",         "pairs",          "delay_ms",
+      "delay_sigma_ms", "bias_radps",     "pair_residual_percent",
+      "shift_deg",      "shift_limit_deg"};
+  std::vector<std::string> written;
+  for (const auto& item : g.items()) written.push_back(item.key());
+  std::sort(written.begin(), written.end());
+  std::vector<std::string> sorted = keys;
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_EQ(written, sorted) << g.dump(2);
+  EXPECT_EQ(g["attempted"], true);
+  EXPECT_EQ(g["used"], true);
+  EXPECT_EQ(g["status"], "ok");
+  EXPECT_EQ(g["reason"], summary.gyroscope.reason);
+  EXPECT_EQ(g["pairs"], 5400);
+  EXPECT_EQ(g["delay_ms"], -10.7);
+  EXPECT_EQ(g["delay_sigma_ms"], 0.2);
+  EXPECT_EQ(g["bias_radps"], nlohmann::json::array({0.01, -0.02, 0.005}));
+  EXPECT_EQ(g["pair_residual_percent"], 0.8);
+  EXPECT_EQ(g["shift_deg"], 0.4);
+  EXPECT_TRUE(g["shift_limit_deg"].is_null());
+  // Written after "gravity", as the summary's sections are declared.
+  EXPECT_LT(text.find("\"gravity\""), text.find("\"gyroscope\""));
+  Calibration back;
+  std::string error;
+  ASSERT_TRUE(calibration_from_json(text, &back, &error)) << error;
   ExpectSame(Example(), back);
 }
 

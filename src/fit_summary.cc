@@ -67,6 +67,15 @@ std::string FitSummary::BriefReport() const {
         gravity.predicted_heading_error_deg, gravity.predicted_heading_error_noise_deg,
         gravity.reason.c_str());
   }
+  if (gyroscope.attempted) {
+    const Gyroscope& g = gyroscope;
+    out << internal::printf_string(
+        "gyroscope-aided fit: %s, %lld pairs, delay %.3g ms (sigma %.2g), bias (%.3g, "
+        "%.3g, %.3g) rad/s, pair residual %.3g %%, shift %.3g deg (limit %.3g): %s\n",
+        g.status.c_str(), static_cast<long long>(g.pairs), g.delay_ms, g.delay_sigma_ms,
+        g.bias_radps.x(), g.bias_radps.y(), g.bias_radps.z(), g.pair_residual_percent,
+        g.shift_deg, g.shift_limit_deg, g.reason.c_str());
+  }
   for (const std::string& warning : warnings) out << "warning: " << warning << "\n";
   return out.str();
 }

@@ -144,6 +144,23 @@ TEST(Fit, BriefReportMentionsStatusAndRms) {
   EXPECT_NE(report.find("RMS"), std::string::npos) << report;
 }
 
+// The gyroscope-aided fit's line, when it was attempted (FitSummary::Gyroscope).
+TEST(Fit, BriefReportHasTheGyroscopeLineWhenAttempted) {
+  FitSummary summary;
+  EXPECT_EQ(summary.BriefReport().find("gyroscope"), std::string::npos);
+  summary.gyroscope.attempted = true;
+  summary.gyroscope.status = "too few pairs";
+  summary.gyroscope.reason = "not used: 3 pairs, at least 100 needed";
+  summary.gyroscope.pairs = 3;
+  summary.gyroscope.bias_radps = Eigen::Vector3d(0.01, -0.02, 0.005);
+  const std::string report = summary.BriefReport();
+  EXPECT_NE(report.find("gyroscope-aided fit: too few pairs, 3 pairs, delay 0 ms (sigma "
+                        "0), bias (0.01, -0.02, 0.005) rad/s, pair residual 0 %, shift 0 "
+                        "deg (limit 0): not used: 3 pairs, at least 100 needed\n"),
+            std::string::npos)
+      << report;
+}
+
 TEST(Fit, ReportsOutlierBursts) {
   SimulationOptions options;
   options.truth = thesis_truth();

@@ -14,6 +14,7 @@
 #include <functional>
 #include <iterator>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <regex>
 #include <sstream>
@@ -241,6 +242,9 @@ TEST_F(MagcalFitTest, BadUsageExitsThree) {
                                              {good, "--field", "-5"},
                                              {good, "--field", "abc"},
                                              {good, "--max-heading-error", "0"},
+                                             {good, "--gyro-pair-seconds", "0"},
+                                             {good, "--gyro-pair-seconds", "x"},
+                                             {good, "--max-gyro-shift", "-1"},
                                              {good, "--max-samples", "-1"},
                                              {good, "--max-samples", "3"},
                                              {good, good}}) {
@@ -259,7 +263,14 @@ TEST_F(MagcalFitTest, OptionErrorsNameTheFlag) {
   for (const auto& [flag, value, field] :
        {std::tuple{"--max-heading-error", "-1", "max_heading_error_deg"},
         std::tuple{"--field", "1e30", "field_strength"},
-        std::tuple{"--max-samples", "3", "max_samples"}}) {
+        std::tuple{"--max-samples", "3", "max_samples"},
+        std::tuple{"--gyro-pair-seconds", "0", "pair_seconds"},
+        std::tuple{"--gyro-pair-seconds", "-1", "pair_seconds"},
+        std::tuple{"--gyro-pair-seconds", "inf", "pair_seconds"},
+        std::tuple{"--gyro-pair-seconds", "nan", "pair_seconds"},
+        std::tuple{"--max-gyro-shift", "0", "max_shift_ratio"},
+        std::tuple{"--max-gyro-shift", "-2", "max_shift_ratio"},
+        std::tuple{"--max-gyro-shift", "nan", "max_shift_ratio"}}) {
     const RunResult r = Run({Path("good.csv").string(), flag, value});
     EXPECT_EQ(r.exit_code, 3) << flag << "\n" << r.err;
     EXPECT_THAT(r.err, HasSubstr(std::string("magcal_fit: ") + flag)) << r.err;
@@ -488,6 +499,39 @@ TEST_F(MagcalFitTest, UsesTheAccelerometerColumnsAndSaysSo) {
   r = Run({Path("level.csv").string(), "--no-accel", "--format", "json"});
   EXPECT_THAT(r.out, ::testing::Not(HasSubstr("\"alignment\": "))) << r.out;
   EXPECT_THAT(r.out, HasSubstr("\"attempted\": false")) << r.out;
+}
+
+// The gyroscope-aided fit runs on a log with a gyroscope and a time column unless
+// --no-gyro; the text report has a "gyroscope:" line exactly when the JSON's
+// fit.gyroscope says it was attempted, and --apply refuses the fit's gyroscope flags.
+TEST_F(MagcalFitTest, NoGyroTurnsTheGyroscopeAidedFitOff) {
+  Spit(Path("imu.csv"), TimedLog(true));
+  const std::string imu = Path("imu.csv").string();
+  for (const std::vector<std::string>& flags : std::vector<std::vector<std::string>>{
+           {}, {"--no-gyro"}, {"--gyro-pair-seconds", "0.5", "--max-gyro-shift", "5"}}) {
+    std::vector<std::string> args = {imu};
+    args.insert(args.end(), flags.begin(), flags.end());
+    const RunResult text = Run(args);
+    ASSERT_EQ(text.exit_code, 0) << text.err;
+    args.insert(args.end(), {"--format", "json"});
+    const RunResult json = Run(args);
+    ASSERT_EQ(json.exit_code, 0) << json.err;
+    const nlohmann::json gyroscope = nlohmann::json::parse(json.out)["fit"]["gyroscope"];
+    ASSERT_TRUE(gyroscope.is_object()) << json.out;
+    const bool attempted = gyroscope["attempted"].get<bool>();
+    if (!flags.empty() && flags[0] == "--no-gyro") {
+      EXPECT_FALSE(attempted) << gyroscope.dump(2);
+    }
+    EXPECT_EQ(text.out.find("\ngyroscope:      ") != std::string::npos, attempted)
+        << text.out;
+  }
+  for (const char* flag : {"--no-gyro", "--gyro-pair-seconds", "--max-gyro-shift"}) {
+    std::vector<std::string> args = {"--apply", "cal.json", imu, flag};
+    if (std::string(flag) != "--no-gyro") args.push_back("2");
+    const RunResult r = Run(args);
+    EXPECT_EQ(r.exit_code, 3) << flag;
+    EXPECT_THAT(r.err, HasSubstr(std::string("drop ") + flag)) << r.err;
+  }
 }
 
 TEST_F(MagcalFitTest, AccelerometerFileMergedByTime) {

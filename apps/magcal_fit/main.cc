@@ -62,6 +62,9 @@ struct Flags {
   std::optional<double> inclination_deg;
   std::string attitudes = magcal::to_string(magcal::FitOptions().attitudes);
   bool no_accel = false;  // --no-accel: the log's accelerometer is not used
+  bool no_gyro = false;   // --no-gyro: no gyroscope-aided fit
+  double gyro_pair_seconds = magcal::FitOptions().gyroscope.pair_seconds;
+  double max_gyro_shift = magcal::FitOptions().gyroscope.max_shift_ratio;
   std::int64_t max_samples = 0;
   bool verbose = false;
   std::string apply;  // --apply CAL.json: calibrate the input instead of fitting
@@ -73,11 +76,12 @@ struct Flags {
 
 // The flags that only a fit uses: --apply refuses them rather than ignore them.
 constexpr const char* kFitOnlyFlags[] = {
-    "--plot",         "--format",    "--model",
-    "--loss",         "--field",     "--max-heading-error",
-    "--min-coverage", "--weighting", "--inclination",
-    "--no-accel",     "--force",     "--max-refit-ratio",
-    "--attitudes"};
+    "--plot",          "--format",    "--model",
+    "--loss",          "--field",     "--max-heading-error",
+    "--min-coverage",  "--weighting", "--inclination",
+    "--no-accel",      "--force",     "--max-refit-ratio",
+    "--attitudes",     "--no-gyro",   "--gyro-pair-seconds",
+    "--max-gyro-shift"};
 
 struct Config {
   magcal::ReadOptions read;
@@ -91,6 +95,8 @@ std::string name_the_flag(const std::string& why) {
                                     {{"max_heading_error_deg", "--max-heading-error"},
                                      {"min_coverage", "--min-coverage"},
                                      {"stability.max_refit_ratio", "--max-refit-ratio"},
+                                     {"gyroscope.pair_seconds", "--gyro-pair-seconds"},
+                                     {"gyroscope.max_shift_ratio", "--max-gyro-shift"},
                                      {"inclination_deg", "--inclination"},
                                      {"field_strength", "--field"},
                                      {"max_samples", "--max-samples"},
@@ -168,6 +174,9 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
     return false;
   }
   config->fit.accelerometer.use = !flags.no_accel;
+  config->fit.gyroscope.use = !flags.no_gyro;
+  config->fit.gyroscope.pair_seconds = flags.gyro_pair_seconds;
+  config->fit.gyroscope.max_shift_ratio = flags.max_gyro_shift;
   config->fit.verbose = flags.verbose;
   if (!config->fit.Validate(&why)) {
     *error = name_the_flag(why);
@@ -407,6 +416,15 @@ int main(int argc, char** argv) {
                  "any");
   app.add_flag("--no-accel", flags.no_accel,
                "Do not use the log's accelerometer and gyroscope columns");
+  app.add_flag("--no-gyro", flags.no_gyro,
+               "Do not use the log's gyroscope for the gyroscope-aided fit");
+  app.add_option("--gyro-pair-seconds", flags.gyro_pair_seconds,
+                 "Seconds between the two samples of a pair of the gyroscope-aided fit "
+                 "(default 1)");
+  app.add_option("--max-gyro-shift", flags.max_gyro_shift,
+                 "Keep the gyroscope-aided calibration only when it turns the field "
+                 "directions by at most this many of the magnitude-only fit's predicted "
+                 "direction errors (default 3)");
   app.add_option("--max-samples", flags.max_samples,
                  "Keep at most N samples, chosen to preserve coverage (0: all)");
   app.add_flag("-v,--verbose", flags.verbose, "Print the full fit and read reports");

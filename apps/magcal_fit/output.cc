@@ -61,6 +61,27 @@ std::string accelerometer_line(const magcal::FitSummary& summary) {
   return out + "\n                " + why + "\n";
 }
 
+// "gyroscope:      used (pairs 5400, timing -10.7 ms +- 0.2, bias (0.01, -0.02, 0.005)
+// rad/s, shift 0.4 deg of 1.2 allowed)" or "not used: " and why; empty without a
+// gyroscope and a time column, or with --no-gyro.
+std::string gyroscope_line(const magcal::FitSummary& summary) {
+  const magcal::FitSummary::Gyroscope& g = summary.gyroscope;
+  if (!g.attempted) return "";
+  if (g.used) {
+    return "gyroscope:      used (pairs " + std::to_string(g.pairs) + ", timing " +
+           format("%.3g", g.delay_ms) + " ms +- " + format("%.2g", g.delay_sigma_ms) +
+           ", bias (" + format("%.3g", g.bias_radps.x()) + ", " +
+           format("%.3g", g.bias_radps.y()) + ", " + format("%.3g", g.bias_radps.z()) +
+           ") rad/s, shift " + format("%.2g", g.shift_deg) + " deg of " +
+           format("%.2g", g.shift_limit_deg) + " allowed)\n";
+  }
+  const std::string prefix = "not used: ";
+  std::string why =
+      g.reason.rfind(prefix, 0) == 0 ? g.reason.substr(prefix.size()) : g.reason;
+  if (why.empty()) why = g.status;
+  return "gyroscope:      not used: " + why + "\n";
+}
+
 bool text_format(const FitResult& result, std::string* text, std::string*) {
   *text = write_text(result);
   return true;
@@ -146,6 +167,7 @@ std::string write_text(const FitResult& result) {
            format("%.3g", summary.refit_ratio) + ")\n";
   }
   out += accelerometer_line(summary);
+  out += gyroscope_line(summary);
   out += "weighting:      " + std::string(magcal::to_string(summary.weighting)) + " (" +
          format("%.0f", summary.effective_samples) + " effective samples)\n";
   if (summary.coverage.cells > 0) {

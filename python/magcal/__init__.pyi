@@ -336,6 +336,9 @@ def fit(
     weighting: str = "balanced",
     inclination: Optional[float] = None,
     use_accel: bool = True,
+    use_gyro: bool = True,
+    gyro_pair_seconds: float = 1.0,
+    max_gyro_shift: float = 3.0,
 ) -> Fit: ...
 
 class Simulation:

@@ -52,6 +52,12 @@ inclination        the field's inclination (dip) here, degrees; default: from th
                    accelerometer of a Samples that has one, else 60
 use_accel          use a Samples' accelerometer and gyroscope columns (default True):
                    they tell the attitudes of use and the inclination
+use_gyro           use a Samples' gyroscope (and time column) for the gyroscope-aided
+                   fit (default True; magcal_fit --no-gyro: False)
+gyro_pair_seconds  seconds between the two samples of a pair of the gyroscope-aided fit
+max_gyro_shift     keep the gyroscope-aided calibration only when it turns the field
+                   directions by at most this many of the magnitude-only fit's
+                   predicted direction errors
 min_samples        fewest samples accepted
 max_iterations     iteration cap of the refinement
 min_reciprocal_condition
@@ -81,6 +87,8 @@ std::string name_the_keyword(const std::string& why) {
       {"max_heading_error_deg", "max_heading_error"},
       {"field_strength", "field"},
       {"inclination_deg", "inclination"},
+      {"gyroscope.pair_seconds", "gyro_pair_seconds"},
+      {"gyroscope.max_shift_ratio", "max_gyro_shift"},
   };
   for (const auto& [field, keyword] : kKeywords) {
     const std::string name = field;
@@ -124,15 +132,14 @@ std::shared_ptr<FitResult> run_fit(py::handle samples, const FitArguments& argum
   return result;
 }
 
-std::shared_ptr<FitResult> fit(const py::object& samples, const std::string& model,
-                               const std::string& loss, std::optional<double> field,
-                               std::string field_units,
-                               std::optional<std::string> raw_units,
-                               double max_heading_error, double loss_scale,
-                               double min_coverage, std::int64_t min_samples,
-                               int max_iterations, double min_reciprocal_condition,
-                               bool refine, bool verbose, const std::string& weighting,
-                               std::optional<double> inclination, bool use_accel) {
+std::shared_ptr<FitResult> fit(
+    const py::object& samples, const std::string& model, const std::string& loss,
+    std::optional<double> field, std::string field_units,
+    std::optional<std::string> raw_units, double max_heading_error, double loss_scale,
+    double min_coverage, std::int64_t min_samples, int max_iterations,
+    double min_reciprocal_condition, bool refine, bool verbose,
+    const std::string& weighting, std::optional<double> inclination, bool use_accel,
+    bool use_gyro, double gyro_pair_seconds, double max_gyro_shift) {
   FitArguments arguments;
   FitOptions& options = arguments.options;
   if (!magcal::parse_model(model, &options.model)) {
@@ -157,6 +164,9 @@ std::shared_ptr<FitResult> fit(const py::object& samples, const std::string& mod
   }
   options.inclination_deg = inclination;
   options.accelerometer.use = use_accel;
+  options.gyroscope.use = use_gyro;
+  options.gyroscope.pair_seconds = gyro_pair_seconds;
+  options.gyroscope.max_shift_ratio = max_gyro_shift;
   std::string why;
   if (!options.Validate(&why)) throw py::value_error(name_the_keyword(why));
   if (!field && !field_units.empty()) {
@@ -413,7 +423,10 @@ void bind_fit(py::module_& m) {
         py::arg("refine") = defaults.refine, py::arg("verbose") = defaults.verbose,
         py::arg("weighting") = std::string(magcal::to_string(defaults.weighting)),
         py::arg("inclination") = py::none(),
-        py::arg("use_accel") = defaults.accelerometer.use);
+        py::arg("use_accel") = defaults.accelerometer.use,
+        py::arg("use_gyro") = defaults.gyroscope.use,
+        py::arg("gyro_pair_seconds") = defaults.gyroscope.pair_seconds,
+        py::arg("max_gyro_shift") = defaults.gyroscope.max_shift_ratio);
 }
 
 }  // namespace magcal_python

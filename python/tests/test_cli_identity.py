@@ -37,6 +37,8 @@ OPTION_SETS = [
     (["--model", "diagonal", "--loss", "none", "--strict", "--max-heading-error", "5"],
      {"strict": True},
      {"model": "diagonal", "loss": "none", "max_heading_error": 5}),
+    (["--no-gyro", "--gyro-pair-seconds", "2", "--max-gyro-shift", "4"], {},
+     {"use_gyro": False, "gyro_pair_seconds": 2.0, "max_gyro_shift": 4.0}),
 ]
 
 

@@ -2,6 +2,8 @@
 arguments as ValueError naming the keyword, and fits in parallel threads."""
 
 import concurrent.futures
+import io
+import json
 import threading
 import time
 
@@ -76,11 +78,39 @@ def test_too_few_samples():
         ({"min_coverage": 2.0}, r"^min_coverage must be a fraction"),
         ({"max_iterations": 0}, r"^max_iterations must be at least 1"),
         ({"loss_scale": float("inf")}, r"^loss_scale must be finite"),
+        ({"gyro_pair_seconds": 0.0}, r"^gyro_pair_seconds must be a positive"),
+        ({"gyro_pair_seconds": float("nan")}, r"^gyro_pair_seconds must be a positive"),
+        ({"max_gyro_shift": -1.0}, r"^max_gyro_shift must be positive"),
     ],
 )
 def test_bad_arguments_raise_value_error_naming_the_keyword(samples, keywords, pattern):
     with pytest.raises(ValueError, match=pattern):
         magcal.fit(samples, **keywords)
+
+
+def test_the_json_has_the_gyroscope_section():
+    # A log with a gyroscope and a time column; the gyroscope-aided fit is attempted
+    # unless use_gyro=False, and the JSON's fit.gyroscope says so, as magcal_fit's does.
+    sim = magcal.simulate(samples=3000, trajectory="tumble", inertial=True, seed=3)
+    lines = ["t_s,mx,my,mz,gyr_x_radps,gyr_y_radps,gyr_z_radps"]
+    for t, m, w in zip(sim.time_s, sim.raw, sim.gyro_radps):
+        lines.append(",".join(f"{v:.6f}" for v in (t, *m, *w)))
+    samples = magcal.read(io.StringIO("\n".join(lines) + "\n"))
+    assert samples.gyro is not None and samples.time_s is not None
+    off = magcal.fit(samples, use_gyro=False)
+    assert off.ok, off.message
+    gyroscope = json.loads(off.to_json())["fit"]["gyroscope"]
+    assert gyroscope["attempted"] is False and gyroscope["used"] is False
+    assert len(gyroscope["bias_radps"]) == 3
+    assert set(gyroscope) == {"attempted", "used", "status", "reason", "pairs", "delay_ms",
+                              "delay_sigma_ms", "bias_radps", "pair_residual_percent",
+                              "shift_deg", "shift_limit_deg"}
+    on = magcal.fit(samples, gyro_pair_seconds=0.5, max_gyro_shift=5.0)
+    assert "gyroscope" in json.loads(on.to_json())["fit"]
+    # The Fit's brief report has the gyroscope-aided fit's line exactly when attempted.
+    attempted = json.loads(on.to_json())["fit"]["gyroscope"]["attempted"]
+    assert ("gyroscope-aided fit:" in str(on)) == attempted
+    assert "gyroscope-aided fit:" not in str(off)
 
 
 def test_options_are_keyword_only(samples):

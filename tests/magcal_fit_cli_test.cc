@@ -245,6 +245,7 @@ TEST_F(MagcalFitTest, BadUsageExitsThree) {
                                              {good, "--gyro-pair-seconds", "0"},
                                              {good, "--gyro-pair-seconds", "x"},
                                              {good, "--max-gyro-shift", "-1"},
+                                             {good, "--max-gyro-delay-ms", "0"},
                                              {good, "--max-samples", "-1"},
                                              {good, "--max-samples", "3"},
                                              {good, good}}) {
@@ -264,6 +265,7 @@ TEST_F(MagcalFitTest, OptionErrorsNameTheFlag) {
        {std::tuple{"--max-heading-error", "-1", "max_heading_error_deg"},
         std::tuple{"--field", "1e30", "field_strength"},
         std::tuple{"--max-samples", "3", "max_samples"},
+        std::tuple{"--max-gyro-delay-ms", "-5", "max_delay_s"},
         std::tuple{"--gyro-pair-seconds", "0", "pair_seconds"},
         std::tuple{"--gyro-pair-seconds", "-1", "pair_seconds"},
         std::tuple{"--gyro-pair-seconds", "inf", "pair_seconds"},

@@ -65,6 +65,7 @@ struct Flags {
   bool no_gyro = false;   // --no-gyro: no gyroscope-aided fit
   double gyro_pair_seconds = magcal::FitOptions().gyroscope.pair_seconds;
   double max_gyro_shift = magcal::FitOptions().gyroscope.max_shift_ratio;
+  double max_gyro_delay_ms = 1e3 * magcal::FitOptions().gyroscope.max_delay_s;
   std::int64_t max_samples = 0;
   bool verbose = false;
   std::string apply;  // --apply CAL.json: calibrate the input instead of fitting
@@ -75,13 +76,23 @@ struct Flags {
 };
 
 // The flags that only a fit uses: --apply refuses them rather than ignore them.
-constexpr const char* kFitOnlyFlags[] = {
-    "--plot",          "--format",    "--model",
-    "--loss",          "--field",     "--max-heading-error",
-    "--min-coverage",  "--weighting", "--inclination",
-    "--no-accel",      "--force",     "--max-refit-ratio",
-    "--attitudes",     "--no-gyro",   "--gyro-pair-seconds",
-    "--max-gyro-shift"};
+constexpr const char* kFitOnlyFlags[] = {"--plot",
+                                         "--format",
+                                         "--model",
+                                         "--loss",
+                                         "--field",
+                                         "--max-heading-error",
+                                         "--min-coverage",
+                                         "--weighting",
+                                         "--inclination",
+                                         "--no-accel",
+                                         "--force",
+                                         "--max-refit-ratio",
+                                         "--attitudes",
+                                         "--no-gyro",
+                                         "--gyro-pair-seconds",
+                                         "--max-gyro-shift",
+                                         "--max-gyro-delay-ms"};
 
 struct Config {
   magcal::ReadOptions read;
@@ -97,6 +108,7 @@ std::string name_the_flag(const std::string& why) {
                                      {"stability.max_refit_ratio", "--max-refit-ratio"},
                                      {"gyroscope.pair_seconds", "--gyro-pair-seconds"},
                                      {"gyroscope.max_shift_ratio", "--max-gyro-shift"},
+                                     {"gyroscope.max_delay_s", "--max-gyro-delay-ms"},
                                      {"inclination_deg", "--inclination"},
                                      {"field_strength", "--field"},
                                      {"max_samples", "--max-samples"},
@@ -177,6 +189,7 @@ bool make_config(const Flags& flags, Config* config, std::string* error) {
   config->fit.gyroscope.use = !flags.no_gyro;
   config->fit.gyroscope.pair_seconds = flags.gyro_pair_seconds;
   config->fit.gyroscope.max_shift_ratio = flags.max_gyro_shift;
+  config->fit.gyroscope.max_delay_s = 1e-3 * flags.max_gyro_delay_ms;
   config->fit.verbose = flags.verbose;
   if (!config->fit.Validate(&why)) {
     *error = name_the_flag(why);
@@ -415,7 +428,8 @@ int main(int argc, char** argv) {
                  "level (used turning about the axis the log turned about: a vehicle) or "
                  "any");
   app.add_flag("--no-accel", flags.no_accel,
-               "Do not use the log's accelerometer and gyroscope columns");
+               "Do not use the log's accelerometer (its gyroscope still serves the "
+               "gyroscope-aided fit: --no-gyro)");
   app.add_flag("--no-gyro", flags.no_gyro,
                "Do not use the log's gyroscope for the gyroscope-aided fit");
   app.add_option("--gyro-pair-seconds", flags.gyro_pair_seconds,
@@ -425,6 +439,10 @@ int main(int argc, char** argv) {
                  "Keep the gyroscope-aided calibration only when it turns the field "
                  "directions by at most this many of the magnitude-only fit's predicted "
                  "direction errors (default 3)");
+  app.add_option("--max-gyro-delay-ms", flags.max_gyro_delay_ms,
+                 "Largest timing offset between the magnetometer and the gyroscope "
+                 "believed, ms; beyond it the gyroscope-aided fit is not used (default "
+                 "100)");
   app.add_option("--max-samples", flags.max_samples,
                  "Keep at most N samples, chosen to preserve coverage (0: all)");
   app.add_flag("-v,--verbose", flags.verbose, "Print the full fit and read reports");

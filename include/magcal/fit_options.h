@@ -209,7 +209,8 @@ bool parse_attitudes(const std::string& text, AttitudesOfUse* attitudes);
 // Static samples of an accelerometer, whose reading is the vertical (FitSummary's
 // heading figures; docs/bound.md, "Predicted heading error").
 struct AccelerometerOptions {
-  // fit(const Samples&) uses a log's accelerometer and gyroscope when it has them.
+  // fit(const Samples&) uses a log's accelerometer (and its gyroscope for the static
+  // test) when it has them. The gyroscope-aided fit is GyroscopeOptions::use.
   bool use = true;
   // A sample is static when |a| is within this fraction of g (the median |a| of the
   // log, so any unit works). 0.03: a hand moving a board at 0.3 m/s^2 is still static to

@@ -109,6 +109,15 @@ Eigen::Quaterniond rotation_exp(const Eigen::Vector3d& rotation) {
   return Eigen::Quaterniond(Eigen::AngleAxisd(angle, rotation / angle));
 }
 
+// The rotation vector of step k, Log(R_k^T R_k+1) (the body frame's; the same in the
+// frames of k and k + 1, the step's axis being its own).
+Eigen::Vector3d step_rotation(const std::vector<Eigen::Quaterniond>& body_to_world,
+                              Eigen::Index k) {
+  const auto s = static_cast<std::size_t>(k);
+  const Eigen::AngleAxisd step(body_to_world[s].conjugate() * body_to_world[s + 1]);
+  return step.axis() * step.angle();
+}
+
 }  // namespace
 
 std::mt19937_64 random_stream(std::uint64_t seed, RandomStream tag) {
@@ -256,11 +265,15 @@ Eigen::Matrix3Xd body_rates(const std::vector<Eigen::Quaterniond>& body_to_world
                             double dt) {
   const auto n = static_cast<Eigen::Index>(body_to_world.size());
   Eigen::Matrix3Xd rates = Eigen::Matrix3Xd::Zero(3, n);
-  for (Eigen::Index i = 0; i + 1 < n; ++i) {
-    const Eigen::AngleAxisd step(body_to_world[i].conjugate() * body_to_world[i + 1]);
-    rates.col(i) = step.axis() * (step.angle() / dt);
+  if (n < 2) return rates;
+  Eigen::Vector3d before = step_rotation(body_to_world, 0) / dt;
+  rates.col(0) = before;
+  for (Eigen::Index i = 1; i + 1 < n; ++i) {
+    const Eigen::Vector3d after = step_rotation(body_to_world, i) / dt;
+    rates.col(i) = 0.5 * (before + after);
+    before = after;
   }
-  if (n >= 2) rates.col(n - 1) = rates.col(n - 2);
+  rates.col(n - 1) = before;
   return rates;
 }
 

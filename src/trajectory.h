@@ -92,8 +92,15 @@ std::vector<bool> dwell_schedule(double fraction, int attitudes, std::int64_t n)
 // 3 x n: the hand's smooth wander (options.wander_m per axis) at the sample times.
 Eigen::Matrix3Xd hand_wander(const SimulationOptions& options, std::int64_t n);
 
-// 3 x n body rates, rad/s: column i is the rotation from orientation i to i + 1 over
-// dt (the last repeats the one before; zero for n < 2).
+// The motion between the samples: the body turns at a constant body rate from one
+// orientation to the next, w_k = Log(R_k^T R_k+1) / dt (the geodesic, as a slerp), and
+// before the first sample and after the last at the rate of the step next to it.
+
+// 3 x n body rates, rad/s, at the sample times: the mean of the rates of the steps
+// either side, (w_i-1 + w_i) / 2, the central difference (w_0 and w_n-2 at the ends;
+// zero for n < 2). The rate of the motion above at t_i to second order in dt, so that
+// integrating it by the trapezoid rule over the time column gives the orientations
+// back without a shift in time.
 Eigen::Matrix3Xd body_rates(const std::vector<Eigen::Quaterniond>& body_to_world,
                             double dt);
 

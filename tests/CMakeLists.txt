@@ -69,6 +69,7 @@ magcal_add_test(robust_statistics_test SOURCES robust_statistics_test.cc)
 magcal_add_test(calibration_test SOURCES calibration_test.cc)
 magcal_add_test(compare_test SOURCES compare_test.cc)
 magcal_add_test(simulate_test SOURCES simulate_test.cc)
+magcal_add_test(simulate_timing_test SOURCES simulate_timing_test.cc)
 
 # The bundled sample is the simulator's output, byte for byte: regenerate and compare.
 if(TARGET magcal_sim)

@@ -421,9 +421,8 @@ TEST(Simulate, LevelVehicleAccelerationIsTheTurnTheGyroscopeSees) {
     error_squares += (measured - centripetal) * (measured - centripetal);
     centripetal_squares += centripetal * centripetal;
   }
-  // What is left is the finite differences' error: the yaw rate over [t_i, t_i+1]
-  // against the acceleration over [t_i-1, t_i+1], about (yaw acceleration x dt/2) /
-  // yaw rate, under 1 % for a 4 s turn at 100 Hz.
+  // What is left is the finite differences' error (both central, about t_i), second
+  // order in dt: 0.23 % measured, for 4 s turns at 100 Hz.
   EXPECT_LT(std::sqrt(error_squares / centripetal_squares), 0.01);
 }
 
@@ -573,7 +572,23 @@ TEST(Simulate, AccelerometerAtRestReadsGravityAlongUp) {
               5.0 * sigma / std::sqrt(2.0 * 3 * kSamples));
 }
 
-TEST(Simulate, GyroscopeIntegratesToTheOrientationChange) {
+// 3 x N body rates at the sample times: the mean of the rates of the steps either side
+// (true_rates), the first and last step's at the ends.
+Eigen::Matrix3Xd rates_at_stamps(const Simulation& simulation, double dt) {
+  const Eigen::Matrix3Xd steps = true_rates(simulation, dt);
+  const Eigen::Index n = steps.cols() + 1;
+  Eigen::Matrix3Xd rates(3, n);
+  rates.col(0) = steps.col(0);
+  for (Eigen::Index i = 1; i + 1 < n; ++i) {
+    rates.col(i) = 0.5 * (steps.col(i - 1) + steps.col(i));
+  }
+  rates.col(n - 1) = steps.col(n - 2);
+  return rates;
+}
+
+TEST(Simulate, GyroscopeReadsTheBodyRateAtTheStamps) {
+  // The central difference of the orientations: the rate at t_i, not the step after
+  // it (tests/simulate_timing_test.cc integrates it over a second).
   for (Trajectory trajectory : {Trajectory::kSmoothTumble, Trajectory::kLevelVehicle}) {
     SimulationOptions options = noiseless(trajectory);
     options.samples = kLogSamples;
@@ -581,25 +596,16 @@ TEST(Simulate, GyroscopeIntegratesToTheOrientationChange) {
     options.gyro_noise_radps = 0.0;
     options.dwell_fraction = 0.3;  // holds read zero rate
     const Simulation simulation = simulate(options);
-    const double dt = 1.0 / options.rate_hz;
-    Eigen::Quaterniond integrated = simulation.orientations.front();
-    double worst = 0.0;
-    for (Eigen::Index i = 0; i + 1 < kLogSamples; ++i) {
+    const Eigen::Matrix3Xd expected = rates_at_stamps(simulation, 1.0 / options.rate_hz);
+    for (Eigen::Index i = 0; i < kLogSamples; ++i) {
       const Eigen::Vector3d rate = simulation.gyro_radps.col(i) - options.gyro_bias_radps;
-      const double angle = rate.norm() * dt;
-      if (angle > 0.0) {
-        integrated =
-            (integrated * Eigen::AngleAxisd(angle, rate.normalized())).normalized();
+      ASSERT_LT((rate - expected.col(i)).norm(), 1e-12) << to_string(trajectory) << i;
+      // Within a hold (the attitude held on both sides of sample i) the body is still.
+      if (i + 1 < kLogSamples && simulation.dwell[static_cast<std::size_t>(i)] &&
+          simulation.dwell[static_cast<std::size_t>(i + 1)]) {
+        ASSERT_LT(rate.norm(), 1e-12) << "held sample " << i;
       }
-      if (simulation.dwell[static_cast<std::size_t>(i + 1)]) {
-        ASSERT_LT(rate.norm(), 1e-12) << "held sample " << i + 1;
-      }
-      worst =
-          std::max(worst, integrated.angularDistance(
-                              simulation.orientations[static_cast<std::size_t>(i + 1)]));
     }
-    // Exact up to rounding: about 1e-16 rad a step, 1.4e4 steps.
-    EXPECT_LT(worst, 1e-9) << to_string(trajectory);
   }
 }
 
@@ -607,10 +613,10 @@ TEST(Simulate, GyroscopeNoiseHasTheRequestedSigma) {
   SimulationOptions options = noiseless(Trajectory::kSmoothTumble);
   options.inertial = true;
   const Simulation simulation = simulate(options);
-  const Eigen::Matrix3Xd residual = (simulation.gyro_radps.leftCols(kSamples - 1) -
-                                     true_rates(simulation, 1.0 / options.rate_hz))
-                                        .colwise() -
-                                    options.gyro_bias_radps;
+  const Eigen::Matrix3Xd residual =
+      (simulation.gyro_radps - rates_at_stamps(simulation, 1.0 / options.rate_hz))
+          .colwise() -
+      options.gyro_bias_radps;
   const double sigma = options.gyro_noise_radps;
   const double n = static_cast<double>(residual.cols());
   EXPECT_LT(residual.rowwise().mean().cwiseAbs().maxCoeff(), 5.0 * sigma / std::sqrt(n));

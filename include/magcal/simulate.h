@@ -16,6 +16,19 @@
 // the mid-log offset). With the defaults (f = f0, b(t) = b, body_R_mag = I) this is
 // m = W^-1 R^T f0 + b + noise, and every trajectory draws what it always has for a seed.
 //
+// Clocks and frames. Sample i is stamped t_i = i / rate_hz. Between samples the body
+// turns at a constant body rate from one orientation to the next (the geodesic; before
+// the first sample and after the last, at the rate of the step next to it). The
+// accelerometer and the gyroscope sample at t_i, in the body frame; the gyroscope reads
+// the body rate w (R' = R [w]x) at t_i, so that its rate less the bias, integrated by
+// the trapezoid rule over the time column, C_k+1 = C_k Exp((w_k + w_k+1) / 2 dt),
+// gives R_i^T R_j back without a shift in time (over 1 s at 100 Hz the trapezoid
+// rule's own error is 0.08-0.13 mrad RMS, against 0.35 mrad from the default noise;
+// tests/simulate_timing_test.cc). The magnetometer samples at t_i too, in its own
+// frame: its h_i is body_R_mag^T R_i^T f, so between samples i and j the field it sees
+// turns by body_R_mag^T (R_i^T R_j)^T body_R_mag, the gyroscope's turn in the
+// magnetometer's frame (body_R_mag = I by default).
+//
 // The heading error a calibration C adds, under the true orientations: heading of
 // R body_R_mag C.apply(m) against heading of R body_R_mag truth.apply(m) (the noise-free
 // truth.apply(m) is h; world x north, y west, z up).
@@ -179,8 +192,10 @@ struct Simulation {
   Eigen::Matrix3d body_R_mag = Eigen::Matrix3d::Identity();  // as simulated
   // With SimulationOptions::inertial, 3 x N body-frame accelerometer (specific force:
   // R^T (p'' + g z) + noise, m/s^2) and gyroscope (body rate + bias + noise, rad/s)
-  // samples; else empty. Gyroscope sample i less its bias and noise is the mean body
-  // rate over [t_i, t_i+1]: R_i+1 = R_i exp(rate_i dt) exactly.
+  // samples; else empty. Gyroscope sample i less its bias and noise is the body rate at
+  // t_i: the mean of the rates of the steps either side,
+  // (Log(R_i-1^T R_i) + Log(R_i^T R_i+1)) / (2 dt), the first and last step's alone at
+  // the ends (zero within a dwell).
   Eigen::Matrix3Xd accel_mps2;
   Eigen::Matrix3Xd gyro_radps;
   Calibration truth;  // truth.offset is the mid-log offset b

@@ -59,47 +59,77 @@ void draw_motion_and_noise(const SimulationOptions& options,
   }
 }
 
-// p = R lever_arm + path, plus the hand's wander for the hand-held trajectories.
+// p = R lever_arm + path, plus the hand's wander for the hand-held trajectories; into
+// *carried_m the part the lever arm rides on (path and wander).
 void place_sensor(const SimulationOptions& options, const Eigen::Matrix3Xd& path_m,
-                  Simulation* simulation) {
+                  Simulation* simulation, Eigen::Matrix3Xd* carried_m) {
   const Eigen::Index n = path_m.cols();
-  simulation->positions_m = path_m;
+  *carried_m = path_m;
   if (options.trajectory != Trajectory::kLevelVehicle) {
-    simulation->positions_m += internal::hand_wander(options, n);
+    *carried_m += internal::hand_wander(options, n);
   }
+  simulation->positions_m = *carried_m;
   for (Eigen::Index i = 0; i < n; ++i) {
     simulation->positions_m.col(i) +=
         simulation->orientations[static_cast<std::size_t>(i)] * options.lever_arm_m;
   }
 }
 
-// field_world = f0 + G (p - p_mean) + d(t), f0 = F field_direction.
+// The magnetometer's clock: sets mag_orientations and returns the sensor's positions
+// at the magnetometer's sample times t_i + mag_delay_s (the stamps' own without a
+// delay).
+Eigen::Matrix3Xd magnetometer_positions(const SimulationOptions& options,
+                                        const Eigen::Matrix3Xd& carried_m,
+                                        Simulation* simulation) {
+  if (options.mag_delay_s == 0.0) {
+    simulation->mag_orientations = simulation->orientations;
+    return simulation->positions_m;
+  }
+  const double shift = options.mag_delay_s * options.rate_hz;
+  simulation->mag_orientations =
+      internal::orientations_at(simulation->orientations, shift);
+  Eigen::Matrix3Xd positions_m = internal::columns_at(carried_m, shift);
+  for (Eigen::Index i = 0; i < positions_m.cols(); ++i) {
+    positions_m.col(i) +=
+        simulation->mag_orientations[static_cast<std::size_t>(i)] * options.lever_arm_m;
+  }
+  return positions_m;
+}
+
+// field_world = f0 + G (p - p_mean) + d(t), f0 = F field_direction, at the
+// magnetometer's positions `mag_positions_m` and times; G scaled and p_mean taken over
+// the positions at the stamps.
 void model_field(const SimulationOptions& options, const Eigen::Vector3d& field_direction,
-                 Simulation* simulation) {
+                 const Eigen::Matrix3Xd& mag_positions_m, Simulation* simulation) {
   const double field = options.truth.field_strength;
   const Eigen::Index n = simulation->positions_m.cols();
   simulation->field_world = (field * field_direction).replicate(1, n);
   if (options.gradient_spread > 0.0) {
     std::mt19937_64 stream =
         internal::random_stream(options.seed, internal::kGradientStream);
-    const Eigen::Matrix3Xd relative_m =
-        simulation->positions_m.colwise() - simulation->positions_m.rowwise().mean();
+    const Eigen::Vector3d mean_m = simulation->positions_m.rowwise().mean();
     simulation->field_gradient = internal::scale_gradient(
-        internal::random_gradient_shape(&stream), field * field_direction, relative_m,
-        options.gradient_spread);
-    simulation->field_world += simulation->field_gradient * relative_m;
+        internal::random_gradient_shape(&stream), field * field_direction,
+        simulation->positions_m.colwise() - mean_m, options.gradient_spread);
+    simulation->field_world +=
+        simulation->field_gradient * (mag_positions_m.colwise() - mean_m);
   }
   if (options.disturbance_rms > 0.0) {
     std::mt19937_64 stream =
         internal::random_stream(options.seed, internal::kDisturbanceStream);
-    simulation->field_world += internal::field_disturbance(
+    const Eigen::Matrix3Xd disturbance = internal::field_disturbance(
         options.disturbance_rms * field, options.disturbance_correlation_s,
         1.0 / options.rate_hz, n, &stream);
+    simulation->field_world +=
+        options.mag_delay_s == 0.0
+            ? disturbance
+            : internal::columns_at(disturbance, options.mag_delay_s * options.rate_hz);
   }
 }
 
-// Pass 2: m = W^-1 h + b(t) + noise, h = body_R_mag^T R^T f. With the defaults the
-// arithmetic is the original's, term for term, so each trajectory gives the same bits.
+// Pass 2: m = W^-1 h + b(t) + noise, h = body_R_mag^T R^T f, R the magnetometer's
+// orientation. With the defaults the arithmetic is the original's, term for term, so
+// each trajectory gives the same bits.
 void write_raw(const SimulationOptions& options, const Eigen::Vector3d& field_direction,
                Simulation* simulation) {
   const Eigen::Matrix3d shape = options.truth.ellipsoid_shape();
@@ -110,7 +140,7 @@ void write_raw(const SimulationOptions& options, const Eigen::Vector3d& field_di
   const double field = options.truth.field_strength;
   for (Eigen::Index i = 0; i < n; ++i) {
     const Eigen::Quaterniond& body_to_world =
-        simulation->orientations[static_cast<std::size_t>(i)];
+        simulation->mag_orientations[static_cast<std::size_t>(i)];
     // h / F: a unit vector unless the field varies.
     Eigen::Vector3d direction =
         varying ? Eigen::Vector3d(body_to_world.conjugate() *
@@ -331,6 +361,21 @@ bool SimulationOptions::Validate(std::string* error) const {
         "gradient_spread needs a moving sensor: a lever_arm_m or wander_m above zero",
         error);
   }
+  if (!(std::abs(mag_delay_s) < 1.0)) {
+    return fails(
+        "mag_delay_s must be finite and within (-1, 1) s, got " + number(mag_delay_s),
+        error);
+  }
+  if (mag_delay_s != 0.0 && trajectory != Trajectory::kSmoothTumble &&
+      trajectory != Trajectory::kLevelVehicle) {
+    return fails(std::string("mag_delay_s needs a motion between the samples: use "
+                             "smooth-tumble or level-vehicle (") +
+                     to_string(trajectory) +
+                     (trajectory == Trajectory::kFigureEight
+                          ? "'s tremor is white per sample)"
+                          : " draws an independent pose per sample)"),
+                 error);
+  }
   if (inertial && trajectory == Trajectory::kFigureEight) {
     return fails(
         "inertial: the figure-eight's white tremor per sample is no motion a gyroscope "
@@ -348,6 +393,7 @@ Simulation simulate(const SimulationOptions& options) {
   Simulation simulation;
   simulation.truth = options.truth;
   simulation.body_R_mag = options.body_R_mag;
+  simulation.mag_delay_s = options.mag_delay_s;
   simulation.raw.resize(3, n);
   simulation.directions.resize(3, n);
   simulation.time_s.resize(static_cast<std::size_t>(n));
@@ -361,10 +407,12 @@ Simulation simulate(const SimulationOptions& options) {
   // kCap: the cap's centre in the body frame, fixed for the run.
   const Eigen::Vector3d cap_axis = random_unit(rng);
 
-  Eigen::Matrix3Xd path_m;
+  Eigen::Matrix3Xd path_m, carried_m;
   draw_motion_and_noise(options, field_world, cap_axis, &rng, &simulation, &path_m);
-  place_sensor(options, path_m, &simulation);
-  model_field(options, field_world, &simulation);
+  place_sensor(options, path_m, &simulation, &carried_m);
+  const Eigen::Matrix3Xd mag_positions_m =
+      magnetometer_positions(options, carried_m, &simulation);
+  model_field(options, field_world, mag_positions_m, &simulation);
   write_raw(options, field_world, &simulation);
 
   add_outlier_bursts(options, &rng, &simulation);

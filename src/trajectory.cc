@@ -118,6 +118,23 @@ Eigen::Vector3d step_rotation(const std::vector<Eigen::Quaterniond>& body_to_wor
   return step.axis() * step.angle();
 }
 
+// Time t_i + shift dt on a grid of n >= 2 samples as t_k + f dt: a sample k and
+// f = 0 when it falls on one, else a step k in [0, n - 2] and the fraction f of it
+// (outside [0, 1) beyond the ends).
+struct Step {
+  Eigen::Index k;
+  double fraction;
+};
+
+Step locate(Eigen::Index i, Eigen::Index n, double shift) {
+  const double whole = std::floor(shift);
+  const Eigen::Index at = i + static_cast<Eigen::Index>(whole);
+  if (shift == whole && at >= 0 && at < n) return {at, 0.0};
+  const Eigen::Index k = std::clamp<Eigen::Index>(at, 0, n - 2);
+  // Both parts exact.
+  return {k, static_cast<double>(at - k) + (shift - whole)};
+}
+
 }  // namespace
 
 std::mt19937_64 random_stream(std::uint64_t seed, RandomStream tag) {
@@ -275,6 +292,40 @@ Eigen::Matrix3Xd body_rates(const std::vector<Eigen::Quaterniond>& body_to_world
   }
   rates.col(n - 1) = before;
   return rates;
+}
+
+std::vector<Eigen::Quaterniond> orientations_at(
+    const std::vector<Eigen::Quaterniond>& body_to_world, double shift) {
+  const auto n = static_cast<Eigen::Index>(body_to_world.size());
+  if (n < 2) return body_to_world;
+  std::vector<Eigen::Quaterniond> shifted(body_to_world.size());
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Step step = locate(i, n, shift);
+    const Eigen::Quaterniond& start = body_to_world[static_cast<std::size_t>(step.k)];
+    shifted[static_cast<std::size_t>(i)] =
+        step.fraction == 0.0
+            ? start
+            : Eigen::Quaterniond(
+                  start *
+                  rotation_exp(step.fraction * step_rotation(body_to_world, step.k)))
+                  .normalized();
+  }
+  return shifted;
+}
+
+Eigen::Matrix3Xd columns_at(const Eigen::Matrix3Xd& values, double shift) {
+  const Eigen::Index n = values.cols();
+  if (n < 2) return values;
+  Eigen::Matrix3Xd shifted(3, n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Step step = locate(i, n, shift);
+    shifted.col(i) = step.fraction == 0.0
+                         ? Eigen::Vector3d(values.col(step.k))
+                         : Eigen::Vector3d(values.col(step.k) +
+                                           step.fraction * (values.col(step.k + 1) -
+                                                            values.col(step.k)));
+  }
+  return shifted;
 }
 
 Eigen::Matrix3Xd specific_force(const std::vector<Eigen::Quaterniond>& body_to_world,

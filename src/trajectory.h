@@ -104,6 +104,18 @@ Eigen::Matrix3Xd hand_wander(const SimulationOptions& options, std::int64_t n);
 Eigen::Matrix3Xd body_rates(const std::vector<Eigen::Quaterniond>& body_to_world,
                             double dt);
 
+// The orientations of the motion above at the times t_i + shift dt, for every sample i
+// (shift in sample periods, any sign): R_k Exp(f w_k dt) with k = i + floor(shift)
+// (within [0, n - 2]) and f = i + shift - k. A whole shift gives the samples themselves
+// (f = 0), extrapolated at the ends. n < 2: the samples as they are.
+std::vector<Eigen::Quaterniond> orientations_at(
+    const std::vector<Eigen::Quaterniond>& body_to_world, double shift);
+
+// The columns of `values` (3 x n, one per sample time) at t_i + shift dt, linearly
+// interpolated between neighbours and extrapolated from the end step beyond the ends,
+// as orientations_at().
+Eigen::Matrix3Xd columns_at(const Eigen::Matrix3Xd& values, double shift);
+
 // 3 x n body-frame specific force, m/s^2: R^T (p'' + g z), p'' the positions' second
 // difference over dt (the ends repeat their neighbours'); R^T g z alone with `at_rest`.
 Eigen::Matrix3Xd specific_force(const std::vector<Eigen::Quaterniond>& body_to_world,

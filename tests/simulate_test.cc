@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "magcal/coverage.h"
+#include "support/noiseless_simulation.h"
 
 namespace magcal {
 namespace {
@@ -18,15 +19,7 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr std::int64_t kSamples = 5000;
 
 SimulationOptions noiseless(Trajectory trajectory) {
-  SimulationOptions options;
-  options.truth =
-      make_distortion(Eigen::Vector3d(10, -20, 30), Eigen::Vector3d(1.2, 1.0, 0.8),
-                      Eigen::Vector3d(0.3, -0.2, 0.1), 50.0);
-  options.trajectory = trajectory;
-  options.samples = kSamples;
-  options.noise_sigma = 0.0;
-  options.quantisation = 0.0;
-  return options;
+  return test_support::noiseless(trajectory, kSamples);
 }
 
 // Noise-free samples lie exactly on the truth's ellipsoid: |W (m - b)| = F, and the

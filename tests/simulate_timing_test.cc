@@ -1,14 +1,17 @@
 // The simulator's clocks (simulate.h): the gyroscope's samples are the body rate at the
-// time stamps, so integrating them reproduces the orientations.
+// time stamps, so integrating them reproduces the orientations; mag_delay_s moves the
+// magnetometer's samples against the time stamps, the accelerometer and gyroscope not.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
 
 #include "magcal/simulate.h"
+#include "support/noiseless_simulation.h"
 
 namespace magcal {
 namespace {
@@ -16,15 +19,7 @@ namespace {
 constexpr std::int64_t kLogSamples = 14326;  // 143 s at 100 Hz
 
 SimulationOptions noiseless(Trajectory trajectory) {
-  SimulationOptions options;
-  options.truth =
-      make_distortion(Eigen::Vector3d(10, -20, 30), Eigen::Vector3d(1.2, 1.0, 0.8),
-                      Eigen::Vector3d(0.3, -0.2, 0.1), 50.0);
-  options.trajectory = trajectory;
-  options.samples = kLogSamples;
-  options.noise_sigma = 0.0;
-  options.quantisation = 0.0;
-  return options;
+  return test_support::noiseless(trajectory, kLogSamples);
 }
 
 // Exp of a rotation vector as a unit quaternion.
@@ -146,6 +141,134 @@ TEST(SimulateTiming, MisalignedMagnetometerSeesTheGyroscopesTurnInItsFrame) {
   // The body frame's turn misses by about the misalignment times the turn (measured
   // 28 mrad: 440 times as much).
   EXPECT_GT(std::sqrt(unaligned_squares / static_cast<double>(pairs)), 20.0 * rms);
+}
+
+// Options for a delay test: a smooth trajectory with the accelerometer and gyroscope,
+// every noise off, the model-error scenarios that depend on time and position on.
+SimulationOptions delay_options(Trajectory trajectory) {
+  SimulationOptions options = noiseless(trajectory);
+  options.samples = 3000;
+  options.inertial = true;
+  options.accel_noise_mps2 = 0.0;
+  options.gyro_noise_radps = 0.0;
+  options.gradient_spread = 0.02;
+  options.disturbance_rms = 0.01;
+  return options;
+}
+
+TEST(SimulateTiming, MagnetometerDelayOfTwoSamplesIsTheLogTwoSamplesOn) {
+  // mag_delay_s = 0.02 at 100 Hz: sample i holds the field of the undelayed log's sample
+  // i + 2 (its attitude, its position on the lever arm and the path, the disturbance
+  // there), while the accelerometer and the gyroscope stay as they were.
+  for (Trajectory trajectory : {Trajectory::kSmoothTumble, Trajectory::kLevelVehicle}) {
+    SCOPED_TRACE(to_string(trajectory));
+    const SimulationOptions plain_options = delay_options(trajectory);
+    SimulationOptions options = plain_options;
+    options.mag_delay_s = 0.02;
+    const Simulation plain = simulate(plain_options);
+    const Simulation delayed = simulate(options);
+    EXPECT_EQ(delayed.mag_delay_s, 0.02);
+    const Eigen::Index n = delayed.raw.cols();
+    const double field = options.truth.field_strength;
+    ASSERT_EQ(plain.mag_orientations.size(), plain.orientations.size());
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const auto s = static_cast<std::size_t>(i);
+      ASSERT_EQ(plain.mag_orientations[s].coeffs(), plain.orientations[s].coeffs());
+      ASSERT_EQ(delayed.orientations[s].coeffs(), plain.orientations[s].coeffs());
+      ASSERT_EQ(delayed.accel_mps2.col(i), plain.accel_mps2.col(i)) << i;
+      ASSERT_EQ(delayed.gyro_radps.col(i), plain.gyro_radps.col(i)) << i;
+      if (i + 2 >= n) continue;  // beyond the last sample: below
+      ASSERT_EQ(delayed.mag_orientations[s].coeffs(), plain.orientations[s + 2].coeffs());
+      ASSERT_LT((delayed.field_world.col(i) - plain.field_world.col(i + 2)).norm(),
+                1e-12 * field)
+          << i;
+      ASSERT_LT((delayed.raw.col(i) - plain.raw.col(i + 2)).norm(), 1e-12 * field) << i;
+    }
+    // The last two: the last step's rate carried on for one and two more periods.
+    const Eigen::Quaterniond& last = plain.orientations[static_cast<std::size_t>(n - 1)];
+    const Eigen::AngleAxisd step(
+        plain.orientations[static_cast<std::size_t>(n - 2)].conjugate() * last);
+    for (int extra : {1, 2}) {
+      const Eigen::Quaterniond expected =
+          last * Eigen::AngleAxisd(extra * step.angle(), step.axis());
+      EXPECT_LT(delayed.mag_orientations[static_cast<std::size_t>(n - 3 + extra)]
+                    .angularDistance(expected),
+                1e-12);
+    }
+  }
+}
+
+TEST(SimulateTiming, MagnetometerDelayBetweenSamplesFollowsTheMotion) {
+  // The BROAD trials' delay, -10.7 ms: t_i - 1.07 periods, 93 % of the way from sample
+  // i - 2 to sample i - 1 on the constant-rate step between them (a slerp), and before
+  // the first sample at the first step's rate.
+  const SimulationOptions plain_options = delay_options(Trajectory::kSmoothTumble);
+  SimulationOptions options = plain_options;
+  options.mag_delay_s = -0.0107;
+  const Simulation delayed = simulate(options);
+  const std::vector<Eigen::Quaterniond>& r = delayed.orientations;
+  const Eigen::AngleAxisd first(r[0].conjugate() * r[1]);
+  const double fraction = 1.0 - 0.07;
+  const Eigen::Index n = delayed.raw.cols();
+  double worst = 0.0;
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const auto s = static_cast<std::size_t>(i);
+    const Eigen::Quaterniond expected =
+        i >= 2 ? r[s - 2].slerp(fraction, r[s - 1])
+               : r[0] * Eigen::AngleAxisd((static_cast<double>(i) - 1.07) * first.angle(),
+                                          first.axis());
+    worst = std::max(worst, delayed.mag_orientations[s].angularDistance(expected));
+  }
+  EXPECT_LT(worst, 1e-12);
+  // The samples are the field under those attitudes, in the magnetometer's frame.
+  const Eigen::Matrix3Xd h = delayed.truth.apply_batch(delayed.raw);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const Eigen::Vector3d expected =
+        delayed.mag_orientations[static_cast<std::size_t>(i)].conjugate() *
+        delayed.field_world.col(i);
+    ASSERT_LT((h.col(i) - expected).norm(), 1e-9 * options.truth.field_strength) << i;
+  }
+  // And the field is the undelayed one's, interpolated: the disturbance linearly, the
+  // gradient at the lever arm's point on the slerped attitude, not on the chord
+  // (measured: 1.4e-7 of the field apart at most).
+  const Simulation plain = simulate(plain_options);
+  for (Eigen::Index i = 2; i < n; ++i) {
+    const Eigen::Vector3d between =
+        plain.field_world.col(i - 2) +
+        fraction * (plain.field_world.col(i - 1) - plain.field_world.col(i - 2));
+    ASSERT_LT((delayed.field_world.col(i) - between).norm(),
+              1e-6 * options.truth.field_strength)
+        << i;
+  }
+}
+
+TEST(SimulateTiming, MagnetometerDelayIsValidated) {
+  SimulationOptions options = noiseless(Trajectory::kSmoothTumble);
+  std::string error;
+  for (double delay : {-0.999, -0.0107, 0.0, 0.02, 0.999}) {
+    options.mag_delay_s = delay;
+    EXPECT_TRUE(options.Validate(&error)) << delay << ": " << error;
+  }
+  for (double delay : {-1.0, 1.0, 5.0, std::nan(""), HUGE_VAL}) {
+    options.mag_delay_s = delay;
+    error.clear();
+    EXPECT_FALSE(options.Validate(&error)) << delay;
+    EXPECT_EQ(error.rfind("mag_delay_s must be finite and within (-1, 1) s", 0), 0u)
+        << error;
+  }
+  for (Trajectory trajectory : {Trajectory::kTumble, Trajectory::kFigureEight,
+                                Trajectory::kYawOnly, Trajectory::kCap}) {
+    options = noiseless(trajectory);
+    EXPECT_TRUE(options.Validate(&error)) << error;
+    options.mag_delay_s = 0.01;
+    error.clear();
+    EXPECT_FALSE(options.Validate(&error)) << to_string(trajectory);
+    EXPECT_EQ(error.rfind("mag_delay_s needs a motion between the samples", 0), 0u)
+        << error;
+  }
+  options = noiseless(Trajectory::kLevelVehicle);
+  options.mag_delay_s = -0.5;
+  EXPECT_TRUE(options.Validate(&error)) << error;
 }
 
 }  // namespace

@@ -99,9 +99,17 @@ void add_scenario_flags(CLI::App* app, ScenarioFlags* flags, SimulationOptions* 
   add_vector(inertial, "--misalignment", &flags->misalignment_deg,
              "Rotation from the magnetometer's frame to the accelerometer's, "
              "angle-axis in degrees: X,Y,Z (default none)");
+  inertial
+      ->add_option("--mag-delay-ms", flags->mag_delay_ms,
+                   "How much later than its time stamp (the accelerometer's and "
+                   "gyroscope's time) the magnetometer samples, ms; negative: earlier. "
+                   "Within +-1000, smooth-tumble and level-vehicle only")
+      ->check(CLI::Range(-1000.0, 1000.0))
+      ->capture_default_str();
 }
 
 void apply_scenario_flags(const ScenarioFlags& flags, SimulationOptions* options) {
+  options->mag_delay_s = flags.mag_delay_ms / 1000.0;
   if (!flags.lever_arm_m.empty()) options->lever_arm_m = vector3(flags.lever_arm_m);
   if (!flags.offset_drift.empty()) options->offset_drift = vector3(flags.offset_drift);
   if (!flags.gyro_bias_radps.empty()) {
@@ -146,6 +154,9 @@ void write_scenario_comments(std::FILE* out, const SimulationOptions& options,
       std::fprintf(out, "# truth body_R_mag_row%d %.9f %.9f %.9f\n", r, m(r, 0), m(r, 1),
                    m(r, 2));
     }
+  }
+  if (options.mag_delay_s != 0.0) {
+    std::fprintf(out, "# truth mag_delay_s %.9g\n", options.mag_delay_s);
   }
   if (options.inertial) {
     std::fprintf(out, "# truth gyro_bias_radps %.6f %.6f %.6f\n",

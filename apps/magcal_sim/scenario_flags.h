@@ -13,18 +13,20 @@
 
 namespace magcal::sim {
 
-// The flags that take a vector (X,Y,Z), before they are copied into the options.
+// The flags that take a vector (X,Y,Z) or another unit, before they are copied into
+// the options.
 struct ScenarioFlags {
   std::vector<double> lever_arm_m;
   std::vector<double> offset_drift;
   std::vector<double> gyro_bias_radps;
   std::vector<double> misalignment_deg;  // body_R_mag as angle-axis, degrees
+  double mag_delay_ms = 0.0;             // mag_delay_s in milliseconds
 };
 
 // Adds the flags; the scalar ones write into *options directly.
 void add_scenario_flags(CLI::App* app, ScenarioFlags* flags, SimulationOptions* options);
 
-// Copies the vector flags that were given into *options.
+// Copies the vector and millisecond flags into *options.
 void apply_scenario_flags(const ScenarioFlags& flags, SimulationOptions* options);
 
 // The scenario's settings and extra truth as '#' comment lines (for --style full):

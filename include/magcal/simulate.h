@@ -24,14 +24,17 @@
 // the trapezoid rule over the time column, C_k+1 = C_k Exp((w_k + w_k+1) / 2 dt),
 // gives R_i^T R_j back without a shift in time (over 1 s at 100 Hz the trapezoid
 // rule's own error is 0.08-0.13 mrad RMS, against 0.35 mrad from the default noise;
-// tests/simulate_timing_test.cc). The magnetometer samples at t_i too, in its own
-// frame: its h_i is body_R_mag^T R_i^T f, so between samples i and j the field it sees
-// turns by body_R_mag^T (R_i^T R_j)^T body_R_mag, the gyroscope's turn in the
-// magnetometer's frame (body_R_mag = I by default).
+// tests/simulate_timing_test.cc). The magnetometer samples at t_i + d (d =
+// mag_delay_s), in its own frame: its h_i is body_R_mag^T R(t_i + d)^T f
+// (Simulation::mag_orientations), so between its samples i and j the field it sees
+// turns by body_R_mag^T (R(t_i + d)^T R(t_j + d))^T body_R_mag, the gyroscope's turn
+// over [t_i + d, t_j + d] in the magnetometer's frame (body_R_mag = I and d = 0 by
+// default).
 //
 // The heading error a calibration C adds, under the true orientations: heading of
-// R body_R_mag C.apply(m) against heading of R body_R_mag truth.apply(m) (the noise-free
-// truth.apply(m) is h; world x north, y west, z up).
+// R body_R_mag C.apply(m) against heading of R body_R_mag truth.apply(m), R the
+// magnetometer's orientation (mag_orientations; the noise-free truth.apply(m) is h;
+// world x north, y west, z up).
 #ifndef MAGCAL_SIMULATE_H_
 #define MAGCAL_SIMULATE_H_
 
@@ -163,11 +166,23 @@ struct SimulationOptions {
   // The rotation from the magnetometer's frame to the body (accelerometer) frame,
   // v_body = body_R_mag v_mag: the misalignment of issue 13. Identity by default.
   Eigen::Matrix3d body_R_mag = Eigen::Matrix3d::Identity();
+  // The magnetometer's timing against its time stamps, s: its sample i holds the field
+  // at t_i + mag_delay_s, under the orientation and at the position of that time (the
+  // motion between samples, above; the disturbance interpolated linearly), while the
+  // accelerometer and the gyroscope stay at t_i. Positive: the magnetometer samples
+  // later than its stamp says (the BROAD trials' magnetometer is offset by about
+  // -0.0107 s against their gyroscope). Finite and within (-1, 1) s: a sensor's filter
+  // and read latency are milliseconds to tens of them (the gyroscope-aided fit believes
+  // at most 0.1 s), a second is a log whose columns do not belong together, and the
+  // motion beyond the log's ends is extrapolated. Nonzero only for smooth-tumble and
+  // level-vehicle: the other trajectories have no motion between their samples.
+  double mag_delay_s = 0.0;
 
   // True when the truth is valid and every option is finite and in range (the ranges
   // magcal_sim's flags allow), body_R_mag is a rotation, gradient_spread > 0 has a
-  // moving sensor and inertial is not asked of kFigureEight. Otherwise false, with the
-  // reason in *error (which may be null).
+  // moving sensor, inertial is not asked of kFigureEight and a nonzero mag_delay_s has
+  // a smooth trajectory. Otherwise false, with the reason in *error (which may be
+  // null).
   bool Validate(std::string* error) const;
 };
 
@@ -176,24 +191,31 @@ struct Simulation {
   // 3 x N true unit directions of h, the magnetometer's frame (the body frame when
   // body_R_mag = I): noise-free truth.apply(m) / |truth.apply(m)|.
   Eigen::Matrix3Xd directions;
-  std::vector<double> time_s;  // N sample times
+  std::vector<double> time_s;  // N sample times (the stamps; see mag_delay_s)
   std::vector<bool> outlier;   // N: sample is part of an outlier burst
   std::vector<bool> dwell;     // N: the attitude is held from the sample before (dwell)
-  // N body-to-world orientations (world x north, y west, z up); an accelerometer at rest
-  // reads +g along the body-frame up vector orientations[i].conjugate() * z.
+  // N body-to-world orientations at the stamps t_i (world x north, y west, z up), the
+  // accelerometer's and the gyroscope's; an accelerometer at rest reads +g along the
+  // body-frame up vector orientations[i].conjugate() * z.
   std::vector<Eigen::Quaterniond> orientations;
-  // 3 x N sensor positions, world frame, m.
+  // N body-to-world orientations at the magnetometer's sample times t_i + mag_delay_s:
+  // orientations itself when mag_delay_s = 0.
+  std::vector<Eigen::Quaterniond> mag_orientations;
+  // 3 x N sensor positions at the stamps, world frame, m.
   Eigen::Matrix3Xd positions_m;
-  // 3 x N true field at the sensor, world frame, truth.field_units: f0 + G (p - p_mean)
-  // + d(t) (f0 alone by default). The truth's h is body_R_mag^T R^T field_world.
+  // 3 x N true field at the sensor at the magnetometer's sample times, world frame,
+  // truth.field_units: f0 + G (p - p_mean) + d(t) (f0 alone by default; p_mean the mean
+  // of positions_m). The truth's h is body_R_mag^T R^T field_world, R from
+  // mag_orientations.
   Eigen::Matrix3Xd field_world;
   // G, world frame, field units per m (zero unless gradient_spread > 0).
   Eigen::Matrix3d field_gradient = Eigen::Matrix3d::Zero();
   Eigen::Matrix3d body_R_mag = Eigen::Matrix3d::Identity();  // as simulated
+  double mag_delay_s = 0.0;                                  // as simulated
   // With SimulationOptions::inertial, 3 x N body-frame accelerometer (specific force:
   // R^T (p'' + g z) + noise, m/s^2) and gyroscope (body rate + bias + noise, rad/s)
-  // samples; else empty. Gyroscope sample i less its bias and noise is the body rate at
-  // t_i: the mean of the rates of the steps either side,
+  // samples at the stamps; else empty. Gyroscope sample i less its bias and noise is
+  // the body rate at t_i: the mean of the rates of the steps either side,
   // (Log(R_i-1^T R_i) + Log(R_i^T R_i+1)) / (2 dt), the first and last step's alone at
   // the ends (zero within a dwell).
   Eigen::Matrix3Xd accel_mps2;

@@ -63,11 +63,15 @@ inertial            simulate them (.accel_mps2, .gyro_radps); not with figure-ei
 gravity_mps2, accel_noise_mps2, gyro_noise_radps, gyro_bias_radps (3,)
 body_R_mag          (3, 3) rotation from the magnetometer's frame to the body
                     (accelerometer) frame; None: identity
+mag_delay_s         the magnetometer samples this much later than its time stamp,
+                    s, in (-1, 1): its sample i is the field at t_i + mag_delay_s (the
+                    accelerometer and gyroscope stay at t_i); smooth-tumble and
+                    level-vehicle only
 
 Returns a Simulation: .raw (N, 3), .directions, .time_s, .outlier, .dwell,
-.orientations, .positions_m, .field_world, .field_gradient, .body_R_mag, .accel_mps2,
-.gyro_radps and .truth (docs/magcal_sim.md; include/magcal/simulate.h states the
-model). magcal_sim -o sample.csv writes raw with two decimals ("%.2f"), which is
+.orientations, .mag_orientations, .positions_m, .field_world, .field_gradient,
+.body_R_mag, .mag_delay_s, .accel_mps2, .gyro_radps and .truth (docs/magcal_sim.md;
+include/magcal/simulate.h states the model). magcal_sim -o sample.csv writes raw with two decimals ("%.2f"), which is
 examples/data/mpu9250_sample.csv. A bad argument raises ValueError naming it.)";
 
 // The keywords of simulate() beyond magcal_sim's original flags.
@@ -82,6 +86,7 @@ struct Scenario {
   bool inertial;
   double gravity_mps2, accel_noise_mps2, gyro_noise_radps;
   py::object gyro_bias_radps, body_R_mag;
+  double mag_delay_s;
 };
 
 void apply_scenario(const Scenario& s, SimulationOptions* options) {
@@ -106,6 +111,20 @@ void apply_scenario(const Scenario& s, SimulationOptions* options) {
   if (!s.body_R_mag.is_none()) {
     options->body_R_mag = matrix3_from(s.body_R_mag, "body_R_mag");
   }
+  options->mag_delay_s = s.mag_delay_s;
+}
+
+// (N, 4) quaternions (w, x, y, z).
+py::array_t<double> quaternion_rows(const std::vector<Eigen::Quaterniond>& quaternions) {
+  py::array_t<double> out({static_cast<py::ssize_t>(quaternions.size()), py::ssize_t{4}});
+  for (std::size_t i = 0; i < quaternions.size(); ++i) {
+    const Eigen::Quaterniond& q = quaternions[i];
+    out.mutable_at(i, 0) = q.w();
+    out.mutable_at(i, 1) = q.x();
+    out.mutable_at(i, 2) = q.y();
+    out.mutable_at(i, 3) = q.z();
+  }
+  return out;
 }
 
 std::shared_ptr<Simulation> simulate(std::int64_t samples, const std::string& trajectory,
@@ -178,13 +197,13 @@ void bind_simulate(py::module_& m) {
           [](py::object self) {
             return rows_view(self.cast<Simulation&>().directions, self);
           },
-          "(N, 3) true unit directions of h, body frame")
+          "(N, 3) true unit directions of h, the magnetometer's frame")
       .def_property_readonly(
           "time_s",
           [](py::object self) {
             return vector_view(self.cast<Simulation&>().time_s, self);
           },
-          "(N,) sample times, seconds")
+          "(N,) sample times (the stamps; see mag_delay_s), seconds")
       .def_property_readonly(
           "outlier",
           [](const Simulation& s) {
@@ -196,19 +215,14 @@ void bind_simulate(py::module_& m) {
           "(N,) bool: the sample is part of an outlier burst")
       .def_property_readonly(
           "orientations",
-          [](const Simulation& s) {
-            py::array_t<double> out(
-                {static_cast<py::ssize_t>(s.orientations.size()), py::ssize_t{4}});
-            for (std::size_t i = 0; i < s.orientations.size(); ++i) {
-              const Eigen::Quaterniond& q = s.orientations[i];
-              out.mutable_at(i, 0) = q.w();
-              out.mutable_at(i, 1) = q.x();
-              out.mutable_at(i, 2) = q.y();
-              out.mutable_at(i, 3) = q.z();
-            }
-            return out;
-          },
-          "(N, 4) body-to-world quaternions (w, x, y, z); world x north, y west, z up")
+          [](const Simulation& s) { return quaternion_rows(s.orientations); },
+          "(N, 4) body-to-world quaternions (w, x, y, z) at the stamps, the "
+          "accelerometer's and gyroscope's; world x north, y west, z up")
+      .def_property_readonly(
+          "mag_orientations",
+          [](const Simulation& s) { return quaternion_rows(s.mag_orientations); },
+          "(N, 4) body-to-world quaternions (w, x, y, z) at the magnetometer's sample "
+          "times t_i + mag_delay_s (the orientations when it is 0)")
       .def_property_readonly(
           "dwell",
           [](const Simulation& s) {
@@ -223,14 +237,15 @@ void bind_simulate(py::module_& m) {
           [](py::object self) {
             return rows_view(self.cast<Simulation&>().positions_m, self);
           },
-          "(N, 3) sensor positions, world frame, m")
+          "(N, 3) sensor positions at the stamps, world frame, m")
       .def_property_readonly(
           "field_world",
           [](py::object self) {
             return rows_view(self.cast<Simulation&>().field_world, self);
           },
-          "(N, 3) true field at the sensor, world frame, field units: f0 + G (p - "
-          "p_mean) + d(t); h = body_R_mag^T R^T f")
+          "(N, 3) true field at the sensor at the magnetometer's sample times, world "
+          "frame, field units: f0 + G (p - p_mean) + d(t); h = body_R_mag^T R^T f, R "
+          "from mag_orientations")
       .def_property_readonly(
           "field_gradient",
           [](const Simulation& s) {
@@ -243,6 +258,8 @@ void bind_simulate(py::module_& m) {
             return read_only(py::array(py::cast(s.body_R_mag)));
           },
           "(3, 3) rotation from the magnetometer's frame to the body frame")
+      .def_readonly("mag_delay_s", &Simulation::mag_delay_s,
+                    "the magnetometer's delay against the stamps simulated, s")
       .def_property_readonly(
           "accel_mps2",
           [](py::object self) {
@@ -254,8 +271,8 @@ void bind_simulate(py::module_& m) {
           [](py::object self) {
             return rows_view(self.cast<Simulation&>().gyro_radps, self);
           },
-          "(N, 3) gyroscope, body frame, rad/s, bias and noise included (with "
-          "inertial; else (0, 3))")
+          "(N, 3) gyroscope, body frame, rad/s: the body rate at the stamps, bias and "
+          "noise included (with inertial; else (0, 3))")
       .def_readonly("truth", &Simulation::truth, "the Calibration simulated")
       .def("__len__", [](const Simulation& s) { return s.raw.cols(); })
       .def("__repr__", [](const Simulation& s) {
@@ -279,7 +296,7 @@ void bind_simulate(py::module_& m) {
          double disturbance_correlation_s, double dwell_fraction, int dwell_attitudes,
          py::object offset_drift, bool inertial, double gravity_mps2,
          double accel_noise_mps2, double gyro_noise_radps, py::object gyro_bias_radps,
-         py::object body_R_mag) {
+         py::object body_R_mag, double mag_delay_s) {
         const Scenario scenario{angular_rate_rms_radps,
                                 angular_rate_correlation_s,
                                 vehicle_speed_mps,
@@ -298,7 +315,8 @@ void bind_simulate(py::module_& m) {
                                 accel_noise_mps2,
                                 gyro_noise_radps,
                                 std::move(gyro_bias_radps),
-                                std::move(body_R_mag)};
+                                std::move(body_R_mag),
+                                mag_delay_s};
         return simulate(samples, trajectory, std::move(truth), seed, noise_sigma,
                         quantisation, inclination_deg, max_tilt_deg, cap_half_angle_deg,
                         outlier_fraction, outlier_burst_length, outlier_magnitude,
@@ -330,7 +348,7 @@ void bind_simulate(py::module_& m) {
       py::arg("accel_noise_mps2") = d.accel_noise_mps2,
       py::arg("gyro_noise_radps") = d.gyro_noise_radps,
       py::arg("gyro_bias_radps") = vector_of(d.gyro_bias_radps),
-      py::arg("body_R_mag") = py::none());
+      py::arg("body_R_mag") = py::none(), py::arg("mag_delay_s") = d.mag_delay_s);
   m.def(
       "make_distortion", &make_distortion, py::arg("offset"), py::arg("semi_axes"),
       py::arg("field_strength"),

@@ -95,10 +95,42 @@ def test_magcal_sim_writes_the_inertial_columns_it_simulates(magcal_sim_tool):
     np.testing.assert_allclose(table[:, 1:4], sim.raw, atol=0.5e-4 + 1e-12)
 
 
+def test_a_magnetometer_delay_holds_the_field_of_a_later_time(magcal_sim_tool):
+    # 20 ms at 100 Hz: the magnetometer's sample i is the undelayed log's sample i + 2;
+    # the accelerometer and the gyroscope stay at the stamps.
+    keywords = dict(samples=1000, trajectory="smooth-tumble", noise_sigma=0,
+                    quantisation=0, inertial=True, seed=2)
+    plain = magcal.simulate(**keywords)
+    delayed = magcal.simulate(mag_delay_s=0.02, **keywords)
+    assert plain.mag_delay_s == 0 and delayed.mag_delay_s == 0.02
+    np.testing.assert_array_equal(plain.mag_orientations, plain.orientations)
+    np.testing.assert_array_equal(delayed.orientations, plain.orientations)
+    np.testing.assert_array_equal(delayed.mag_orientations[:-2], plain.orientations[2:])
+    np.testing.assert_array_equal(delayed.gyro_radps, plain.gyro_radps)
+    np.testing.assert_array_equal(delayed.accel_mps2, plain.accel_mps2)
+    np.testing.assert_allclose(delayed.raw[:-2], plain.raw[2:], atol=1e-12)
+    # magcal_sim --mag-delay-ms writes the same samples, and the delay as truth.
+    code, out, err = magcal_sim_tool("--trajectory", "smooth-tumble", "--mag-delay-ms",
+                                     "-10.7", "--style", "full", "-n", "300",
+                                     "--seed", "2")
+    assert code == 0, err
+    assert "# truth mag_delay_s -0.0107\n" in out
+    table = np.array([[float(v) for v in line.split(",")]
+                      for line in out.splitlines()[1:] if not line.startswith(("#", "t"))])
+    sim = magcal.simulate(samples=300, trajectory="smooth-tumble", seed=2,
+                          mag_delay_s=-0.0107)
+    np.testing.assert_allclose(table[:, 1:4], sim.raw, atol=0.5e-4 + 1e-12)
+    code, out, err = magcal_sim_tool("--mag-delay-ms", "5")  # figure-eight
+    assert code == 3 and "mag_delay_s needs a motion between the samples" in err
+
+
 @pytest.mark.parametrize(
     "keywords,pattern",
     [
         ({"dwell_fraction": 1.0}, r"^dwell_fraction must be in \[0, 0.99\]"),
+        ({"trajectory": "smooth-tumble", "mag_delay_s": 1.0},
+         r"^mag_delay_s must be finite and within \(-1, 1\) s"),
+        ({"mag_delay_s": 0.01}, r"^mag_delay_s needs a motion between the samples"),
         ({"gradient_spread": -0.1}, r"^gradient_spread must be in"),
         ({"inertial": True}, r"^inertial: the figure-eight"),
         ({"body_R_mag": 2 * np.eye(3)}, r"^body_R_mag must be a rotation"),

@@ -9,7 +9,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <string>
 #include <vector>
@@ -189,7 +191,8 @@ struct Tumble {
   Samples samples;
 };
 
-Tumble smooth_tumble(std::uint64_t seed, double gradient_spread) {
+Tumble smooth_tumble(std::uint64_t seed, double gradient_spread,
+                     double mag_delay_s = 0.0) {
   SimulationOptions options;
   options.truth =
       make_distortion(Eigen::Vector3d(20, -35, 50), Eigen::Vector3d(0.85, 1.0, 1.2),
@@ -199,6 +202,7 @@ Tumble smooth_tumble(std::uint64_t seed, double gradient_spread) {
   options.samples = 6000;
   options.inertial = true;
   options.gradient_spread = gradient_spread;
+  options.mag_delay_s = mag_delay_s;
   options.seed = seed;
   Tumble out;
   std::string why;
@@ -241,6 +245,24 @@ TEST(GyroFit, RecoversTheGyroscopeBias) {
   const Eigen::Vector3d truth(0.02, -0.01, 0.015);  // SimulationOptions' default
   EXPECT_LT((summary.gyroscope.bias_radps - truth).norm(), 1e-3)
       << summary.gyroscope.bias_radps.transpose();
+}
+
+// The magnetometer's timing against the gyroscope (SimulationOptions::mag_delay_s: its
+// sample i holds the field of t_i + delay), within 3 sigma of its own standard error and
+// a tenth of a sample period.
+TEST(GyroFit, RecoversTheMagnetometersTiming) {
+  for (const double delay_s : {0.0, 0.02, -0.0107}) {
+    const Tumble tumble = smooth_tumble(5, 0.0, delay_s);
+    const FitSummary summary = fit(tumble.samples, FitOptions());
+    ASSERT_TRUE(summary.ok()) << summary.message;
+    ASSERT_TRUE(summary.gyroscope.used) << summary.gyroscope.reason;
+    const FitSummary::Gyroscope& g = summary.gyroscope;
+    std::printf("simulated %.1f ms: estimated %.2f ms (sigma %.2f)\n", 1e3 * delay_s,
+                g.delay_ms, g.delay_sigma_ms);
+    EXPECT_GT(g.delay_sigma_ms, 0.0);
+    EXPECT_LE(std::abs(g.delay_ms - 1e3 * delay_s),
+              std::max(3.0 * g.delay_sigma_ms, 1.0));
+  }
 }
 
 // Over 5 seeds: with an exact magnitude model the gyroscope-aided fit is no worse than

@@ -109,24 +109,29 @@ struct Tally {
 
 struct Method {
   const char* name;
-  std::function<PeerFit(const Eigen::Matrix3Xd&, std::uint64_t seed)> fit;
+  // On the distorted log (its magnetometer, accelerometer, gyroscope and time).
+  std::function<PeerFit(const magcal::Samples&, std::uint64_t seed)> fit;
 };
 
 const std::vector<Method>& methods() {
   using namespace magcal::test_support;
   static const std::vector<Method> list = {
       {"algebraic",
-       [](const Eigen::Matrix3Xd& raw, std::uint64_t) { return algebraic_peer(raw); }},
-      {"calibrated-space", [](const Eigen::Matrix3Xd& raw,
-                              std::uint64_t) { return calibrated_space_peer(raw); }},
+       [](const magcal::Samples& log, std::uint64_t) { return algebraic_peer(log.raw); }},
+      {"calibrated-space", [](const magcal::Samples& log,
+                              std::uint64_t) { return calibrated_space_peer(log.raw); }},
       {"MotionCal-like",
-       [](const Eigen::Matrix3Xd& raw, std::uint64_t seed) {
+       [](const magcal::Samples& log, std::uint64_t seed) {
          MotionCalOptions options;
          options.seed = seed;
-         return motioncal_peer(raw, options);
+         return motioncal_peer(log.raw, options);
        }},
-      {"magcal (current)", [](const Eigen::Matrix3Xd& raw,
-                              std::uint64_t) { return magcal_current_peer(raw); }},
+      {"magcal, magnetometer only",
+       [](const magcal::Samples& log, std::uint64_t) {
+         return magcal_current_peer(log.raw);
+       }},
+      {"magcal (current: with the gyroscope)",
+       [](const magcal::Samples& log, std::uint64_t) { return magcal_log_peer(log); }},
   };
   return list;
 }
@@ -247,7 +252,8 @@ bool run_trial(BroadTrial which, const Flags& flags) {
   for (int draw = 0; draw < flags.draws; ++draw) {
     const std::uint64_t seed = flags.seed + static_cast<std::uint64_t>(draw);
     const Distortion distortion = draw_distortion(seed);
-    const Eigen::Matrix3Xd distorted = distortion.apply(trial.mag_uT);
+    const magcal::Samples log = distorted_samples(trial, distortion);
+    const Eigen::Matrix3Xd& distorted = log.raw;
     const Calibration truth = distortion.truth(trial.mag_uT.colwise().norm().mean());
     ++truth_tally.draws;
     truth_tally.heading_deg.push_back(heading_error_deg(trial, distorted, truth));
@@ -262,7 +268,7 @@ bool run_trial(BroadTrial which, const Flags& flags) {
       // Processor time of the process, not wall time: the machine may be shared. The
       // peers run on one thread; magcal's refinement on two, and the figure sums them.
       const std::clock_t start = std::clock();
-      const PeerFit peer = methods()[m].fit(distorted, seed);
+      const PeerFit peer = methods()[m].fit(log, seed);
       tally.milliseconds +=
           1e3 * static_cast<double>(std::clock() - start) / CLOCKS_PER_SEC;
       if (!peer.usable) {

@@ -104,10 +104,10 @@ void adopt(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const GyroFitResult& f
   for (double* figure : {&summary->predicted_heading_error_deg,
                          &summary->predicted_heading_error_visited_deg,
                          &summary->predicted_heading_error_sphere_deg}) {
-    *figure = std::hypot(*figure, own.heading_deg);
+    *figure = std::max(*figure, own.heading_deg);
   }
   summary->predicted_direction_error_deg =
-      std::hypot(summary->predicted_direction_error_deg, own.direction_deg);
+      std::max(summary->predicted_direction_error_deg, own.direction_deg);
 }
 
 }  // namespace
@@ -152,13 +152,12 @@ FitSummary choose_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
     return summary;
   }
   const OwnFigures own = own_figures(raw, fit, weights, summary.inclination_deg);
-  const double predicted =
-      std::hypot(summary.predicted_heading_error_deg, own.heading_deg);
+  const double predicted = std::max(summary.predicted_heading_error_deg, own.heading_deg);
   if (options.on_poor_quality == OnPoorQuality::kRefuse &&
       predicted > options.max_heading_error_deg) {
     g.reason = printf_string(
-        "not used: with its own uncertainty (%.2g deg) the predicted heading error would "
-        "be %.3g deg, above the %.2g deg limit",
+        "not used: its own uncertainty (%.2g deg) makes the predicted heading error %.3g "
+        "deg, above the %.2g deg limit",
         own.heading_deg, predicted, options.max_heading_error_deg);
     return summary;
   }

@@ -13,12 +13,14 @@
 //     the gyroscope agrees with the magnetometer; axes that are not the magnetometer's,
 //     a wrong unit or time column move the fit by far more;
 //  4. the summary: the gyroscope-aided calibration (offset and W; the field strength
-//     convention of the magnitude-only one), and every predicted figure the
-//     magnitude-only figure and the gyroscope-aided fit's own (its time-block sandwich
-//     over the whole sphere) in quadrature. The gyroscope reduces the error a varying
-//     field puts into the magnitude (on the BROAD trials by 25-30 %), but no figure of
-//     the log says by how much, so the prediction keeps the magnitude-only part: it
-//     overstates the error rather than understate it. The covariance stays the
+//     convention of the magnitude-only one), and every predicted figure the larger of
+//     the magnitude-only figure and the gyroscope-aided fit's own (its time-block
+//     sandwich over the whole sphere; the larger, not the two in quadrature: that
+//     sandwich holds the magnitude rows' time structure, which the magnitude-only figure
+//     holds already). The gyroscope reduces the error a varying field puts into the
+//     magnitude (on the BROAD trials by 30-35 %), but no figure of the log says by how
+//     much, so the prediction keeps the magnitude-only figure: it overstates the error
+//     rather than understate it (docs/gyroscope.md). The covariance stays the
 //     magnitude-only one, for the same reason.
 // Otherwise the summary is returned unchanged with FitSummary::gyroscope saying why.
 #ifndef MAGCAL_SRC_GYRO_CHOICE_H_

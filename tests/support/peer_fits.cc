@@ -289,10 +289,13 @@ PeerFit motioncal_peer(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   return peer;
 }
 
-PeerFit magcal_current_peer(const Eigen::Ref<const Eigen::Matrix3Xd>& raw) {
-  const FitSummary summary = fit(raw, FitOptions());
+namespace {
+
+// A peer from fit()'s summary: its calibration when it made one (accepted, or refused on
+// its quality figures), and its prediction.
+PeerFit peer_of(const FitSummary& summary, const char* method) {
   PeerFit peer;
-  peer.method = "magcal (current)";
+  peer.method = method;
   peer.iterations = summary.iterations;
   const bool filled = summary.ok() || summary.status == FitStatus::kIllConditioned ||
                       summary.status == FitStatus::kHeadingErrorTooLarge;
@@ -309,6 +312,16 @@ PeerFit magcal_current_peer(const Eigen::Ref<const Eigen::Matrix3Xd>& raw) {
     peer.predicted_heading_error_deg = summary.predicted_heading_error_deg;
   }
   return peer;
+}
+
+}  // namespace
+
+PeerFit magcal_current_peer(const Eigen::Ref<const Eigen::Matrix3Xd>& raw) {
+  return peer_of(fit(raw, FitOptions()), "magcal, magnetometer only");
+}
+
+PeerFit magcal_log_peer(const Samples& samples) {
+  return peer_of(fit(samples, FitOptions()), "magcal (current)");
 }
 
 }  // namespace magcal::test_support

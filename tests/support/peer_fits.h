@@ -135,8 +135,11 @@ PeerFit motioncal_peer(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
 // magcal::fit() with FitOptions(): accepted when it accepts; usable also when it refuses
 // with kIllConditioned or kHeadingErrorTooLarge (the calibration is then filled for
 // diagnosis, and what it would have given is still worth measuring). Named
-// "magcal (current)": plain time weighting, until FitOptions offers a choice.
+// "magcal, magnetometer only".
 PeerFit magcal_current_peer(const Eigen::Ref<const Eigen::Matrix3Xd>& raw);
+// The same on a whole log, fit(const Samples&): with its gyroscope, accelerometer and
+// time when it has them (docs/gyroscope.md, gravity.md). Named "magcal (current)".
+PeerFit magcal_log_peer(const Samples& samples);
 
 }  // namespace magcal::test_support
 

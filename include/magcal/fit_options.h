@@ -234,7 +234,8 @@ struct GyroscopeOptions {
   // Seconds between the two samples of a pair. 1: long enough for the device to turn by
   // tens of degrees at a hand's pace, short enough that the gyroscope's noise and its
   // bias's error integrate to a small angle and the device has moved little through a
-  // field that varies with position (0.7-2.8 s give the same fits on the BROAD trials).
+  // field that varies with position (0.5-2.8 s: 0.75-0.84 deg on BROAD trial 02, 1.21-1.60
+  // on trial 21, mean of 5 draws; 1 s: 0.75 and 1.36).
   double pair_seconds = 1.0;
   // Largest timing offset between the magnetometer and the gyroscope believed, seconds.
   // 0.1: ten sample periods at 100 Hz, beyond any sensor's filter and read latency; a

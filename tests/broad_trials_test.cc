@@ -108,6 +108,28 @@ TEST_P(BroadTrials, BeatsThePeersAndPredictsItsError) {
   EXPECT_LE(magcal_sum / kDraws, motioncal_sum / kDraws);
 }
 
+// fit() of one draw under two sets of options, both accepted, and their heading errors.
+struct Compared {
+  FitSummary with, alone;
+  double with_deg = 0.0, alone_deg = 0.0;
+};
+
+Compared compare(const RealTrial& trial, int draw, const FitOptions& with,
+                 const FitOptions& alone) {
+  const Samples samples = test_support::distorted_samples(
+      trial, test_support::draw_distortion(static_cast<std::uint64_t>(draw)));
+  Compared out;
+  out.with = fit(samples, with);
+  out.alone = fit(samples, alone);
+  EXPECT_TRUE(out.with.ok()) << out.with.message;
+  EXPECT_TRUE(out.alone.ok()) << out.alone.message;
+  out.with_deg =
+      test_support::heading_error_deg(trial, samples.raw, out.with.calibration);
+  out.alone_deg =
+      test_support::heading_error_deg(trial, samples.raw, out.alone.calibration);
+  return out;
+}
+
 // Issue 13: with the accelerometer (the joint fit of the magnitude and the dip, used
 // where it holds) the heading error is no worse than the magnitude-only fit's by more
 // than 10 %.
@@ -117,26 +139,17 @@ TEST_P(BroadTrials, AccelerometerNoWorseThanMagnitudeOnly) {
   const test_support::TrialLoad load = test_support::load_broad_trial(GetParam(), &trial);
   if (load.status == test_support::TrialStatus::kAbsent) GTEST_SKIP() << load.message;
   ASSERT_TRUE(load.ok()) << load.message;
+  FitOptions options;
+  options.gyroscope.use = false;  // the accelerometer's effect alone
+  FitOptions magnitude_only = options;
+  magnitude_only.accelerometer.use = false;
   for (int draw = 1; draw <= kDraws; ++draw) {
-    const Samples samples = test_support::distorted_samples(
-        trial, test_support::draw_distortion(static_cast<std::uint64_t>(draw)));
-    FitOptions options;
-    options.gyroscope.use = false;  // the accelerometer's effect alone
-    FitOptions magnitude_only = options;
-    magnitude_only.accelerometer.use = false;
-    const FitSummary with = fit(samples, options);
-    const FitSummary alone = fit(samples, magnitude_only);
-    ASSERT_TRUE(with.ok()) << with.message;
-    ASSERT_TRUE(alone.ok()) << alone.message;
-    EXPECT_TRUE(with.gravity.attempted);
-    const double joint =
-        test_support::heading_error_deg(trial, samples.raw, with.calibration);
-    const double magnitude =
-        test_support::heading_error_deg(trial, samples.raw, alone.calibration);
+    const Compared c = compare(trial, draw, options, magnitude_only);
+    EXPECT_TRUE(c.with.gravity.attempted);
     std::printf("%s draw %d: with the accelerometer %.3f deg (%s), magnitude-only %.3f\n",
-                test_support::to_string(GetParam()), draw, joint,
-                with.gravity.reason.c_str(), magnitude);
-    EXPECT_LE(joint, kMaxWorseRatio * magnitude) << "draw " << draw;
+                test_support::to_string(GetParam()), draw, c.with_deg,
+                c.with.gravity.reason.c_str(), c.alone_deg);
+    EXPECT_LE(c.with_deg, kMaxWorseRatio * c.alone_deg) << "draw " << draw;
   }
 }
 
@@ -146,24 +159,15 @@ TEST_P(BroadTrials, GyroscopeBeatsMagnitudeOnly) {
   const test_support::TrialLoad load = test_support::load_broad_trial(GetParam(), &trial);
   if (load.status == test_support::TrialStatus::kAbsent) GTEST_SKIP() << load.message;
   ASSERT_TRUE(load.ok()) << load.message;
+  FitOptions magnitude_only;
+  magnitude_only.gyroscope.use = false;
   for (int draw = 1; draw <= kDraws; ++draw) {
-    const Samples samples = test_support::distorted_samples(
-        trial, test_support::draw_distortion(static_cast<std::uint64_t>(draw)));
-    FitOptions magnitude_only;
-    magnitude_only.gyroscope.use = false;
-    const FitSummary with = fit(samples, FitOptions());
-    const FitSummary alone = fit(samples, magnitude_only);
-    ASSERT_TRUE(with.ok()) << with.message;
-    ASSERT_TRUE(alone.ok()) << alone.message;
-    ASSERT_TRUE(with.gyroscope.used) << with.gyroscope.reason;
-    const double gyro =
-        test_support::heading_error_deg(trial, samples.raw, with.calibration);
-    const double magnitude =
-        test_support::heading_error_deg(trial, samples.raw, alone.calibration);
+    const Compared c = compare(trial, draw, FitOptions(), magnitude_only);
+    EXPECT_TRUE(c.with.gyroscope.used) << c.with.gyroscope.reason;
     std::printf("%s draw %d: with the gyroscope %.3f deg (%s), magnitude-only %.3f\n",
-                test_support::to_string(GetParam()), draw, gyro,
-                with.gyroscope.reason.c_str(), magnitude);
-    EXPECT_LT(gyro, magnitude) << "draw " << draw;
+                test_support::to_string(GetParam()), draw, c.with_deg,
+                c.with.gyroscope.reason.c_str(), c.alone_deg);
+    EXPECT_LT(c.with_deg, c.alone_deg) << "draw " << draw;
   }
 }
 

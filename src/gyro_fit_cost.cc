@@ -16,6 +16,12 @@ namespace {
 
 // Samples per residual block (as gravity_fit_cost.cc), and rows per product of J^T J.
 constexpr Eigen::Index kChunk = 1024;
+// Pairs per residual block when the magnitude rows are the quadratic. Each block costs
+// a 13 x 13 eigendecomposition per evaluation (square_root_form.h), so its pairs are
+// counted, not its samples: 1024 samples hold ~200 pairs of a 14,326-sample log and 3
+// of a 10^6-sample one (max_pairs over all). 256: the eigendecomposition a tenth of the
+// rows' time, and 3000 pairs still a dozen blocks to share among the threads.
+constexpr std::size_t kPairChunk = 256;
 constexpr int kRowChunk = 128;
 using GyroGram = GramSum<kGyroParameters, kRowChunk>;
 
@@ -25,10 +31,27 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   return s;
 }
 
+// Exp of a rotation vector by Rodrigues' formula,
+//   Exp(v) = cos(t) I + (sin(t) / t) [v]x + ((1 - cos(t)) / t^2) v v^T,   t = |v|.
+// The rows take three per pair per evaluation, nearly all at small angles (|w~ delta|
+// a few hundredths of a radian, |J d| less): below 0.1 rad the two ratios come from
+// their Taylor series to t^8, whose next terms (t^10 / 11! and t^10 / 12!) are below
+// 3e-18, round-off, without the sincos and the division by t.
 Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v) {
-  const double angle = v.norm();
-  if (angle < 1e-12) return Eigen::Matrix3d::Identity() + skew(v);
-  return Eigen::AngleAxisd(angle, v / angle).toRotationMatrix();
+  const double t2 = v.squaredNorm();
+  double sinc, versine;  // sin(t) / t and (1 - cos(t)) / t^2
+  if (t2 < 0.01) {
+    sinc = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)));
+    versine = 0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 *
+                                                                   (1.0 - t2 / 90.0))));
+  } else {
+    const double t = std::sqrt(t2);
+    sinc = std::sin(t) / t;
+    versine = (1.0 - std::cos(t)) / t2;
+  }
+  Eigen::Matrix3d out = versine * v * v.transpose() + sinc * skew(v);
+  out.diagonal().array() += 1.0 - versine * t2;
+  return out;
 }
 
 // The columns E_k x for W's upper-triangle basis matrices E_k (xx xy xz yy yz zz).
@@ -190,19 +213,21 @@ Eigen::Vector3d rotation_rows(const GyroCostInput& input, const GyroPair& pair,
   const Eigen::Matrix3d ej = exp_rotation(-rate_j * p.delay);
   const Eigen::Matrix3d a =
       exp_rotation(pair.bias_jacobian * (p.bias - input.beta0)) * pair.turn;
-  const Eigen::Matrix3d q = ej * a * ei;
   const Eigen::Vector3d vi = w * xi;
   const Eigen::Vector3d e = ei * vi;
-  const Eigen::Vector3d u = a * e;
-  const Eigen::Vector3d qv = ej * u;
+  const Eigen::Vector3d qv = ej * (a * e);
   const double scale = 1.0 / input.sigma_r;
   if (jacobian != nullptr) {
+    const Eigen::Matrix3d ea = ej * a;
+    const Eigen::Matrix3d q = ea * ei;
     jacobian->block<3, 3>(0, 0) = scale * (q * w - w);
     jacobian->block<3, 6>(0, 3) = scale * (basis_times(xj) - q * basis_times(xi));
-    jacobian->col(9) = scale * (rate_j.cross(qv) - ej * a * rate_i.cross(e));
-    jacobian->block<3, 3>(0, 10) =
-        scale * (ej * skew(u) * pair.bias_jacobian - p.delay * ej * a * skew(e) +
-                 p.delay * skew(qv));
+    jacobian->col(9) = scale * (rate_j.cross(qv) - ea * rate_i.cross(e));
+    // d qv / d beta = ej [u]x J - delta ea [e]x + delta [qv]x, u = a e; with
+    // R [x]x = [R x]x R for a rotation R, [qv]x (ej J + delta (I - ea)).
+    Eigen::Matrix3d by_bias = ej * pair.bias_jacobian - p.delay * ea;
+    by_bias.diagonal().array() += p.delay;
+    jacobian->block<3, 3>(0, 10) = scale * skew(qv) * by_bias;
   }
   return scale * (w * xj - qv);
 }
@@ -302,20 +327,24 @@ MagnitudeQuadratic magnitude_quadratic(const GyroCostInput& input,
 
 void add_gyro_residuals(const GyroCostInput& input, GyroParameters* p,
                         ceres::Problem* problem) {
-  const Eigen::Index n = input.raw->cols();
-  const bool rows = input.quadratic == nullptr;
-  for (Eigen::Index begin = 0; begin < n; begin += kChunk) {
-    const Eigen::Index end = std::min(n, begin + kChunk);
-    const std::size_t pair_begin = first_pair_from(*input.pairs, begin);
-    const std::size_t pair_end = first_pair_from(*input.pairs, end);
-    if (!rows && pair_begin == pair_end) continue;
-    problem->AddResidualBlock(
-        new GyroChunkCost(&input, rows ? begin : end, end, pair_begin, pair_end), nullptr,
-        p->offset.data(), p->upper.data(), &p->delay, p->bias.data());
-  }
-  if (!rows) {
+  if (input.quadratic != nullptr) {
+    const std::size_t pairs = input.pairs->size();
+    for (std::size_t begin = 0; begin < pairs; begin += kPairChunk) {
+      problem->AddResidualBlock(
+          new GyroChunkCost(&input, 0, 0, begin, std::min(pairs, begin + kPairChunk)),
+          nullptr, p->offset.data(), p->upper.data(), &p->delay, p->bias.data());
+    }
     problem->AddResidualBlock(new QuadraticCost(*input.quadratic, input.sigma_m), nullptr,
                               p->offset.data(), p->upper.data());
+    return;
+  }
+  const Eigen::Index n = input.raw->cols();
+  for (Eigen::Index begin = 0; begin < n; begin += kChunk) {
+    const Eigen::Index end = std::min(n, begin + kChunk);
+    problem->AddResidualBlock(
+        new GyroChunkCost(&input, begin, end, first_pair_from(*input.pairs, begin),
+                          first_pair_from(*input.pairs, end)),
+        nullptr, p->offset.data(), p->upper.data(), &p->delay, p->bias.data());
   }
 }
 

@@ -104,8 +104,8 @@ bool gyro_block_score_outer(const GyroCostInput& input, const GyroParameters& p,
                             int blocks, GyroMatrix* outer);
 
 // Adds every row to problem, about 1024 samples (and their pairs) per residual block, on
-// the blocks (offset, upper, delay, bias) of p; with input.quadratic, the pairs and the
-// quadratic alone. The input must outlive the problem.
+// the blocks (offset, upper, delay, bias) of p; with input.quadratic, the pairs alone,
+// 256 per block, and the quadratic. The input must outlive the problem.
 void add_gyro_residuals(const GyroCostInput& input, GyroParameters* p,
                         ceres::Problem* problem);
 

@@ -74,6 +74,7 @@ GyroPairs make_gyro_pairs(const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
   const double reach = options.pair_seconds * (1.0 - 1e-9);
   std::deque<Pending> pending;
   Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+  Eigen::Matrix3d now = Eigen::Matrix3d::Identity();  // orientation's matrix
   Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
   for (Eigen::Index k = 0; k < n; ++k) {
     const bool finite = gyro.col(k).allFinite();
@@ -82,14 +83,15 @@ GyroPairs make_gyro_pairs(const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
       if (!finite || !gyro.col(k - 1).allFinite() || dt > max_step) {
         pending.clear();  // a new stretch
         orientation.setIdentity();
+        now.setIdentity();
         sum.setZero();
       } else {
         const Eigen::Vector3d rate = 0.5 * (gyro.col(k - 1) + gyro.col(k)) - beta0;
         orientation = (orientation * exp_quaternion(rate * dt)).normalized();
-        sum += orientation.toRotationMatrix() * dt;
+        now = orientation.toRotationMatrix();
+        sum += now * dt;
       }
     }
-    const Eigen::Matrix3d now = orientation.toRotationMatrix();
     while (!pending.empty() && time_s[k] - time_s[pending.front().i] >= reach) {
       const Pending& begun = pending.front();
       if (weights(k) > 0.0) {

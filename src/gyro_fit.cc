@@ -52,21 +52,17 @@ std::string input_error(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   return "";
 }
 
-// RMS of the magnitude rows' distance (weighted) and of the rotation rows per axis.
-void noise_levels(const GyroCostInput& input, const GyroParameters& p, double* sigma_m,
-                  double* sigma_r) {
-  Eigen::VectorXd magnitude;
-  Eigen::Matrix3Xd rotation;
-  gyro_residuals(input, p, &magnitude, &rotation);
-  const Eigen::VectorXd& w = *input.weights;
-  *sigma_m = std::sqrt((w.array() * magnitude.array().square()).sum() / w.sum());
+// RMS per axis of the rotation rows (unscaled; weighted by the pairs' weights). The
+// magnitude rows' RMS is the quadratic's: sigma_m^2 = cost0 / sum of the weights.
+double rotation_rms(const GyroCostInput& input, const GyroParameters& p) {
+  GyroCostInput unscaled = input;
+  unscaled.sigma_r = 1.0;
   double sum = 0.0, count = 0.0;
-  for (std::size_t k = 0; k < input.pairs->size(); ++k) {
-    const double weight = (*input.pairs)[k].weight;
-    sum += weight * rotation.col(static_cast<Eigen::Index>(k)).squaredNorm();
-    count += 3.0 * weight;
+  for (const GyroPair& pair : *input.pairs) {
+    sum += pair.weight * rotation_rows(unscaled, pair, p, nullptr).squaredNorm();
+    count += 3.0 * pair.weight;
   }
-  *sigma_r = std::sqrt(sum / count);
+  return std::sqrt(sum / count);
 }
 
 // RMS per axis of W (m_j - m_i) over the pairs (weighted as the rotation rows).
@@ -125,17 +121,10 @@ ceres::Solver::Summary solve(const GyroCostInput& input, const GyroFitOptions& o
 // The time-block sandwich C (sum_b g_b g_b^T) C B / (B - 13), C the inverse information.
 bool sandwich(const GyroCostInput& input, const GyroParameters& p, int blocks,
               Eigen::MatrixXd* covariance) {
-  GyroMatrix information;
-  GyroRow gradient;
-  double cost = 0.0;
-  if (!accumulate_gyro_normal_equations(input, 0, input.raw->cols(), 0,
-                                        input.pairs->size(), p, &information, &gradient,
-                                        &cost))
-    return false;
+  GyroMatrix information, outer;
+  if (!gyro_sandwich_terms(input, p, blocks, &information, &outer)) return false;
   const Eigen::LDLT<GyroMatrix> ldlt(information);
   if (ldlt.info() != Eigen::Success || !(ldlt.vectorD().minCoeff() > 0.0)) return false;
-  GyroMatrix outer;
-  if (!gyro_block_score_outer(input, p, blocks, &outer)) return false;
   const GyroMatrix inverse = ldlt.solve(GyroMatrix::Identity());
   const double correction = static_cast<double>(blocks) /
                             static_cast<double>(std::max(1, blocks - kGyroParameters));
@@ -237,8 +226,9 @@ GyroFitResult fit_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
     }
     input.pairs = &pairs.pairs;
     input.beta0 = p.bias;
-    input.sigma_m = input.sigma_r = 1.0;
-    noise_levels(input, p, &input.sigma_m, &input.sigma_r);
+    const MagnitudeQuadratic quadratic = magnitude_quadratic(input, p);
+    input.sigma_m = std::sqrt(quadratic.cost0 / magnitude_weights.sum());
+    input.sigma_r = rotation_rms(input, p);
     if (!(input.sigma_m > 0.0) || !(input.sigma_r > 0.0)) {
       fail(
           GyroFitStatus::kDegenerate,
@@ -246,7 +236,6 @@ GyroFitResult fit_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
           &result);
       return result;
     }
-    const MagnitudeQuadratic quadratic = magnitude_quadratic(input, p);
     input.quadratic = &quadratic;
     summary = solve(input, options, round + 1 == options.outer_rounds, &p);
     input.quadratic = nullptr;  // the covariance below reads the rows
@@ -272,8 +261,7 @@ GyroFitResult fit_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
          "the gyroscope-aided soft iron is not positive definite", &result);
     return result;
   }
-  double magnitude_sigma = 0.0;
-  noise_levels(input, p, &magnitude_sigma, &result.rotation_sigma);
+  result.rotation_sigma = rotation_rms(input, p);
   result.change_rms = change_rms(input, p);
   if (result.rotation_sigma > options.max_unexplained * result.change_rms) {
     char text[400];

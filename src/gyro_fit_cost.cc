@@ -36,21 +36,30 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
 // The rows take three per pair per evaluation, nearly all at small angles (|w~ delta|
 // a few hundredths of a radian, |J d| less): below 0.1 rad the two ratios come from
 // their Taylor series to t^8, whose next terms (t^10 / 11! and t^10 / 12!) are below
-// 3e-18, round-off, without the sincos and the division by t.
+// 3e-18, round-off, without the sincos and the divisions (the coefficients are
+// constants, so the polynomials are multiplications alone).
 Eigen::Matrix3d exp_rotation(const Eigen::Vector3d& v) {
   const double t2 = v.squaredNorm();
   double sinc, versine;  // sin(t) / t and (1 - cos(t)) / t^2
   if (t2 < 0.01) {
-    sinc = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0 * (1.0 - t2 / 72.0)));
-    versine = 0.5 * (1.0 - t2 / 12.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0 *
-                                                                   (1.0 - t2 / 90.0))));
+    constexpr double s1 = -1.0 / 6, s2 = 1.0 / 120, s3 = -1.0 / 5040, s4 = 1.0 / 362880;
+    constexpr double c1 = -1.0 / 24, c2 = 1.0 / 720, c3 = -1.0 / 40320,
+                     c4 = 1.0 / 3628800;
+    sinc = 1.0 + t2 * (s1 + t2 * (s2 + t2 * (s3 + t2 * s4)));
+    versine = 0.5 + t2 * (c1 + t2 * (c2 + t2 * (c3 + t2 * c4)));
   } else {
     const double t = std::sqrt(t2);
     sinc = std::sin(t) / t;
     versine = (1.0 - std::cos(t)) / t2;
   }
-  Eigen::Matrix3d out = versine * v * v.transpose() + sinc * skew(v);
-  out.diagonal().array() += 1.0 - versine * t2;
+  // Written out: Eigen's expression of the sum of the three matrices takes twice as long.
+  const double c = 1.0 - versine * t2;
+  const Eigen::Vector3d s = sinc * v, b = versine * v;
+  const double xy = b.x() * v.y(), xz = b.x() * v.z(), yz = b.y() * v.z();
+  Eigen::Matrix3d out;
+  out << c + b.x() * v.x(), xy - s.z(), xz + s.y(),  //
+      xy + s.z(), c + b.y() * v.y(), yz - s.x(),     //
+      xz - s.y(), yz + s.x(), c + b.z() * v.z();
   return out;
 }
 
@@ -232,25 +241,6 @@ Eigen::Vector3d rotation_rows(const GyroCostInput& input, const GyroPair& pair,
   return scale * (w * xj - qv);
 }
 
-void gyro_residuals(const GyroCostInput& input, const GyroParameters& p,
-                    Eigen::VectorXd* magnitude, Eigen::Matrix3Xd* rotation) {
-  const Eigen::Index n = input.raw->cols();
-  const Eigen::Matrix3d w = p.soft_iron();
-  magnitude->resize(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const Eigen::Vector3d h = w * (input.raw->col(i) - p.offset);
-    const double norm = h.norm();
-    (*magnitude)(i) = (norm - 1.0) * norm / (w * h).norm();
-  }
-  GyroCostInput unscaled = input;
-  unscaled.sigma_r = 1.0;
-  rotation->resize(3, static_cast<Eigen::Index>(input.pairs->size()));
-  for (std::size_t k = 0; k < input.pairs->size(); ++k) {
-    rotation->col(static_cast<Eigen::Index>(k)) =
-        rotation_rows(unscaled, (*input.pairs)[k], p, nullptr);
-  }
-}
-
 bool accumulate_gyro_normal_equations(const GyroCostInput& input, Eigen::Index begin,
                                       Eigen::Index end, std::size_t pair_begin,
                                       std::size_t pair_end, const GyroParameters& p,
@@ -287,19 +277,22 @@ bool accumulate_gyro_normal_equations(const GyroCostInput& input, Eigen::Index b
          (jtr == nullptr || jtr->allFinite());
 }
 
-bool gyro_block_score_outer(const GyroCostInput& input, const GyroParameters& p,
-                            int blocks, GyroMatrix* outer) {
+bool gyro_sandwich_terms(const GyroCostInput& input, const GyroParameters& p, int blocks,
+                         GyroMatrix* information, GyroMatrix* outer) {
   const Eigen::Index n = input.raw->cols();
+  information->setZero();
   outer->setZero();
   for (int b = 0; b < blocks; ++b) {
     const Eigen::Index begin = n * b / blocks;
     const Eigen::Index end = n * (b + 1) / blocks;
+    GyroMatrix jtj;
     GyroRow score;
     double cost = 0.0;
     if (!accumulate_gyro_normal_equations(
             input, begin, end, first_pair_from(*input.pairs, begin),
-            first_pair_from(*input.pairs, end), p, nullptr, &score, &cost))
+            first_pair_from(*input.pairs, end), p, &jtj, &score, &cost))
       return false;
+    *information += jtj;
     *outer += score * score.transpose();
   }
   return true;

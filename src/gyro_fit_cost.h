@@ -79,11 +79,6 @@ struct GyroCostInput {
 MagnitudeQuadratic magnitude_quadratic(const GyroCostInput& input,
                                        const GyroParameters& p);
 
-// The unscaled residuals at p: the magnitude rows' raw-unit distance
-// (|v| - 1) / |W h^| for every sample (weights ignored) and each pair's 3-vector.
-void gyro_residuals(const GyroCostInput& input, const GyroParameters& p,
-                    Eigen::VectorXd* magnitude, Eigen::Matrix3Xd* rotation);
-
 // One pair's scaled, unrobustified 3 rows and their 3 x 13 Jacobian (exposed for the
 // derivative test).
 Eigen::Vector3d rotation_rows(const GyroCostInput& input, const GyroPair& pair,
@@ -98,10 +93,12 @@ bool accumulate_gyro_normal_equations(const GyroCostInput& input, Eigen::Index b
                                       std::size_t pair_end, const GyroParameters& p,
                                       GyroMatrix* jtj, GyroRow* jtr, double* cost);
 
-// sum_b g_b g_b^T over `blocks` consecutive time blocks (by sample index; a pair in the
-// block of its first sample), g_b = J_b^T r_b: the middle of the time-block sandwich.
-bool gyro_block_score_outer(const GyroCostInput& input, const GyroParameters& p,
-                            int blocks, GyroMatrix* outer);
+// The two terms of the time-block sandwich in one pass over the rows: the information
+// sum_b J_b^T J_b (robustified, as the solve's) and sum_b g_b g_b^T, g_b = J_b^T r_b,
+// over `blocks` consecutive time blocks (by sample index; a pair in the block of its
+// first sample). False on a non-finite value.
+bool gyro_sandwich_terms(const GyroCostInput& input, const GyroParameters& p, int blocks,
+                         GyroMatrix* information, GyroMatrix* outer);
 
 // Adds every row to problem, about 1024 samples (and their pairs) per residual block, on
 // the blocks (offset, upper, delay, bias) of p; with input.quadratic, the pairs alone,

@@ -10,12 +10,26 @@
 namespace magcal::internal {
 namespace {
 
-// Exp of a rotation vector as a unit quaternion.
+// Exp of a rotation vector as a unit quaternion, (cos(t / 2), (sin(t / 2) / t) v) with
+// t = |v|. One per sample, nearly all small (|w dt| a few hundredths of a radian):
+// below 0.1 rad both from their Taylor series to t^8, whose next terms are below 1e-19,
+// round-off, without the sincos and the division by t.
 Eigen::Quaterniond exp_quaternion(const Eigen::Vector3d& v) {
-  const double angle = v.norm();
-  if (angle < 1e-12)
-    return Eigen::Quaterniond(1.0, 0.5 * v.x(), 0.5 * v.y(), 0.5 * v.z());
-  return Eigen::Quaterniond(Eigen::AngleAxisd(angle, v / angle));
+  const double t2 = v.squaredNorm();
+  double cosine, sinc;  // cos(t / 2) and sin(t / 2) / t
+  if (t2 < 0.01) {
+    constexpr double c1 = -1.0 / 8, c2 = 1.0 / 384, c3 = -1.0 / 46080,
+                     c4 = 1.0 / 10321920;
+    constexpr double s1 = -1.0 / 48, s2 = 1.0 / 3840, s3 = -1.0 / 645120,
+                     s4 = 1.0 / 185794560;
+    cosine = 1.0 + t2 * (c1 + t2 * (c2 + t2 * (c3 + t2 * c4)));
+    sinc = 0.5 + t2 * (s1 + t2 * (s2 + t2 * (s3 + t2 * s4)));
+  } else {
+    const double t = std::sqrt(t2);
+    cosine = std::cos(0.5 * t);
+    sinc = std::sin(0.5 * t) / t;
+  }
+  return Eigen::Quaterniond(cosine, sinc * v.x(), sinc * v.y(), sinc * v.z());
 }
 
 // Empty when the time column is finite and strictly increasing, else where it is not.
@@ -87,7 +101,11 @@ GyroPairs make_gyro_pairs(const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
         sum.setZero();
       } else {
         const Eigen::Vector3d rate = 0.5 * (gyro.col(k - 1) + gyro.col(k)) - beta0;
-        orientation = (orientation * exp_quaternion(rate * dt)).normalized();
+        orientation = orientation * exp_quaternion(rate * dt);
+        // Back to unit norm: a product of unit quaternions is one to a few ulps, where
+        // the first-order step (3 - |q|^2) / 2 is exact to round-off, without the
+        // square root and the division of normalized().
+        orientation.coeffs() *= 0.5 * (3.0 - orientation.squaredNorm());
         now = orientation.toRotationMatrix();
         sum += now * dt;
       }

@@ -79,13 +79,8 @@ class ChunkCost final : public ceres::CostFunction {
     }
     Eigen::Matrix<double, kP + 1, kP, Eigen::RowMajor> jacobian;
     if (!square_root_form(jtj, jtr, cost, residuals, jacobian.data())) return false;
-    constexpr int kStart[4] = {0, 3, 9, 13};
-    constexpr int kSize[4] = {3, 6, 4, 1};
-    for (int b = 0; b < 4; ++b) {
-      if (jacobians[b] == nullptr) continue;
-      Eigen::Map<Eigen::Matrix<double, kP + 1, Eigen::Dynamic, Eigen::RowMajor>>(
-          jacobians[b], kP + 1, kSize[b]) = jacobian.middleCols(kStart[b], kSize[b]);
-    }
+    constexpr int kSizes[4] = {3, 6, 4, 1};
+    split_jacobian(jacobian, kSizes, jacobians);
     return true;
   }
 

@@ -159,7 +159,7 @@ bool GyroFitOptions::Validate(std::string* error) const {
   };
   if (!(pairs.pair_seconds > 0.0) || !std::isfinite(pairs.pair_seconds))
     return bad("pair_seconds must be a positive finite number");
-  if (!(pairs.max_gap_periods > 0.0)) return bad("max_gap_periods must be positive");
+  if (!(pairs.max_gap_s > 0.0)) return bad("max_gap_s must be positive");
   if (pairs.max_pairs < 1 || min_pairs < 1)
     return bad("the pair counts must be at least 1");
   if (!(max_delay_s > 0.0) || !std::isfinite(max_delay_s))
@@ -173,6 +173,82 @@ bool GyroFitOptions::Validate(std::string* error) const {
   if (time_blocks < 2) return bad("at least 2 time blocks");
   return true;
 }
+
+namespace {
+
+// Why the pairs cannot serve: too few, or they hardly turn.
+std::string too_few_pairs(const GyroFitResult& result, const GyroFitOptions& options) {
+  char text[300];
+  std::snprintf(text, sizeof(text),
+                "%lld pairs of samples %.3g s apart (need %lld) turning by %.2g deg RMS "
+                "(need %.2g): turn the device while logging, with the gyroscope's "
+                "readings on every line and no steps longer than %.3g s",
+                static_cast<long long>(result.pairs), options.pairs.pair_seconds,
+                static_cast<long long>(options.min_pairs), result.rms_turn_deg,
+                options.min_rms_turn_deg, options.pairs.max_gap_s);
+  return text;
+}
+
+// The estimate at p into *result and the checks of gyro_fit.h on it: convergence, W
+// positive definite, the gyroscope explaining the field's turning, the timing off its
+// bound, the sandwich covariance. kOk when all hold.
+void judge(const GyroCostInput& input, const GyroParameters& p,
+           const ceres::Solver::Summary& summary, const GyroFitOptions& options,
+           GyroFitResult* result) {
+  result->report = summary.BriefReport();
+  result->offset = p.offset;
+  result->soft_iron = p.soft_iron();
+  result->delay_s = p.delay;
+  result->bias_radps = p.bias;
+  result->magnitude_sigma = input.sigma_m;
+  result->rotation_sigma = input.sigma_r;
+  if (summary.termination_type != ceres::CONVERGENCE) {
+    fail(GyroFitStatus::kNoConvergence,
+         "the gyroscope-aided fit did not converge (" + summary.message + ")", result);
+    return;
+  }
+  if (!(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(result->soft_iron)
+            .eigenvalues()
+            .minCoeff() > 0.0)) {
+    fail(GyroFitStatus::kDegenerate,
+         "the gyroscope-aided soft iron is not positive definite", result);
+    return;
+  }
+  result->rotation_sigma = rotation_rms(input, p);
+  result->change_rms = change_rms(input, p);
+  if (result->rotation_sigma > options.max_unexplained * result->change_rms) {
+    char text[400];
+    std::snprintf(
+        text, sizeof(text),
+        "the gyroscope's rotations leave %.0f %% of how the field turns between "
+        "samples %.3g s apart (at most %.0f %%): are its axes the "
+        "magnetometer's, its unit (rad/s, deg/s) and the time column right?",
+        100.0 * result->rotation_sigma / result->change_rms, options.pairs.pair_seconds,
+        100.0 * options.max_unexplained);
+    fail(GyroFitStatus::kInconsistent, text, result);
+    return;
+  }
+  if (std::abs(p.delay) > 0.99 * options.max_delay_s) {
+    char text[300];
+    std::snprintf(
+        text, sizeof(text),
+        "the magnetometer's timing against the gyroscope ran to its bound of "
+        "+-%.3g s: are the gyroscope's columns and the time column from this log?",
+        options.max_delay_s);
+    fail(GyroFitStatus::kDegenerate, text, result);
+    return;
+  }
+  if (!sandwich(input, p, options.time_blocks, &result->covariance)) {
+    fail(GyroFitStatus::kDegenerate,
+         "the gyroscope-aided fit's information matrix is singular: the pairs do not "
+         "determine the gyroscope's bias and timing",
+         result);
+    return;
+  }
+  result->status = GyroFitStatus::kOk;
+}
+
+}  // namespace
 
 GyroFitResult fit_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                             const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
@@ -212,16 +288,7 @@ GyroFitResult fit_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
     result.rms_turn_deg = rms_turn_deg(pairs.pairs);
     if (result.pairs < options.min_pairs ||
         result.rms_turn_deg < options.min_rms_turn_deg) {
-      char text[300];
-      std::snprintf(
-          text, sizeof(text),
-          "%lld pairs of samples %.3g s apart (need %lld) turning by %.2g deg RMS "
-          "(need %.2g): turn the device while logging, with the gyroscope's "
-          "readings on every line",
-          static_cast<long long>(result.pairs), options.pairs.pair_seconds,
-          static_cast<long long>(options.min_pairs), result.rms_turn_deg,
-          options.min_rms_turn_deg);
-      fail(GyroFitStatus::kTooFewPairs, text, &result);
+      fail(GyroFitStatus::kTooFewPairs, too_few_pairs(result, options), &result);
       return result;
     }
     input.pairs = &pairs.pairs;
@@ -242,57 +309,7 @@ GyroFitResult fit_with_gyro(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
     result.iterations += static_cast<int>(summary.iterations.size()) - 1;
     if (summary.termination_type != ceres::CONVERGENCE) break;
   }
-  result.report = summary.BriefReport();
-  result.offset = p.offset;
-  result.soft_iron = p.soft_iron();
-  result.delay_s = p.delay;
-  result.bias_radps = p.bias;
-  result.magnitude_sigma = input.sigma_m;
-  result.rotation_sigma = input.sigma_r;
-  if (summary.termination_type != ceres::CONVERGENCE) {
-    fail(GyroFitStatus::kNoConvergence,
-         "the gyroscope-aided fit did not converge (" + summary.message + ")", &result);
-    return result;
-  }
-  if (!(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(result.soft_iron)
-            .eigenvalues()
-            .minCoeff() > 0.0)) {
-    fail(GyroFitStatus::kDegenerate,
-         "the gyroscope-aided soft iron is not positive definite", &result);
-    return result;
-  }
-  result.rotation_sigma = rotation_rms(input, p);
-  result.change_rms = change_rms(input, p);
-  if (result.rotation_sigma > options.max_unexplained * result.change_rms) {
-    char text[400];
-    std::snprintf(
-        text, sizeof(text),
-        "the gyroscope's rotations leave %.0f %% of how the field turns between "
-        "samples %.3g s apart (at most %.0f %%): are its axes the "
-        "magnetometer's, its unit (rad/s, deg/s) and the time column right?",
-        100.0 * result.rotation_sigma / result.change_rms, options.pairs.pair_seconds,
-        100.0 * options.max_unexplained);
-    fail(GyroFitStatus::kInconsistent, text, &result);
-    return result;
-  }
-  if (std::abs(p.delay) > 0.99 * options.max_delay_s) {
-    char text[300];
-    std::snprintf(
-        text, sizeof(text),
-        "the magnetometer's timing against the gyroscope ran to its bound of "
-        "+-%.3g s: are the gyroscope's columns and the time column from this log?",
-        options.max_delay_s);
-    fail(GyroFitStatus::kDegenerate, text, &result);
-    return result;
-  }
-  if (!sandwich(input, p, options.time_blocks, &result.covariance)) {
-    fail(GyroFitStatus::kDegenerate,
-         "the gyroscope-aided fit's information matrix is singular: the pairs do not "
-         "determine the gyroscope's bias and timing",
-         &result);
-    return result;
-  }
-  result.status = GyroFitStatus::kOk;
+  judge(input, p, summary, options, &result);
   return result;
 }
 

@@ -51,17 +51,6 @@ std::string time_error(const std::vector<double>& time_s) {
   return "";
 }
 
-double median_period(const std::vector<double>& time_s) {
-  std::vector<double> steps;
-  steps.reserve(time_s.size());
-  for (std::size_t k = 1; k < time_s.size(); ++k)
-    steps.push_back(time_s[k] - time_s[k - 1]);
-  if (steps.empty()) return 0.0;
-  const auto middle = steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2);
-  std::nth_element(steps.begin(), middle, steps.end());
-  return *middle;
-}
-
 // A pair begun at sample i: the orientation and the running sum there.
 struct Pending {
   Eigen::Index i;
@@ -79,8 +68,7 @@ GyroPairs make_gyro_pairs(const Eigen::Ref<const Eigen::Matrix3Xd>& gyro,
   out.error = time_error(time_s);
   if (!out.error.empty()) return out;
   const auto n = static_cast<Eigen::Index>(time_s.size());
-  out.median_period_s = median_period(time_s);
-  const double max_step = options.max_gap_periods * out.median_period_s;
+  const double max_step = options.max_gap_s;
   const Eigen::Index stride = std::max<Eigen::Index>(
       1, (n + options.max_pairs - 1) / std::max<std::int64_t>(1, options.max_pairs));
   // pair_seconds less a round-off allowance: times i / rate are a second apart to within

@@ -15,7 +15,7 @@
 //
 // A pair is the sample i and the first j with t_j - t_i >= pair_seconds, both in one
 // stretch: a stretch ends at a missing gyroscope reading (NaN) or a step longer than
-// max_gap_periods median periods (the rotation across it is lost), and pairs leave out
+// max_gap_s (the rotation across it is lost), and pairs leave out
 // samples of zero weight (outliers). At most max_pairs pairs, their first samples evenly
 // spaced through the log, each weighted by the stride: neighbouring pairs share most of
 // their path and their error, so a subset holds nearly all of the information, and the
@@ -43,9 +43,12 @@ struct GyroPair {
 
 struct GyroPairOptions {
   double pair_seconds = 1.0;
-  // A step longer than this many median sample periods breaks a stretch. 5: a reader
-  // that dropped a few lines leaves the rest of the log usable.
-  double max_gap_periods = 5.0;
+  // A step longer than this, seconds, breaks a stretch. 0.1: the trapezoid rule's error
+  // over a step of a hand's motion (1-3 rad/s, 5 rad/s^2) is then below 1e-3 rad, and a
+  // log whose sampling comes in bursts (the HMC5883L log's 2 ms steps and 33 ms pauses,
+  // its gyroscope interpolated from its own file) keeps its pairs; across a longer step
+  // the rotation is lost.
+  double max_gap_s = 0.1;
   // 3000: neighbouring pairs share most of their path (a 1 s pair spans 100 samples at
   // 100 Hz), so more add little (BROAD trial 02: 0.74-0.89 deg from 2000 to 5000, the
   // subset's own scatter) and cost time.
@@ -55,7 +58,6 @@ struct GyroPairOptions {
 struct GyroPairs {
   std::vector<GyroPair> pairs;  // sorted by i
   std::string error;            // non-empty: the time column is unusable (says where)
-  double median_period_s = 0.0;
 };
 
 // The pairs of raw's samples (gyro 3 x N in rad/s, NaN where missing; time_s N entries;

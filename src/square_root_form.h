@@ -69,6 +69,24 @@ inline bool square_root_form(const Eigen::Ref<const Eigen::MatrixXd>& jtj,
   return out.allFinite() && j.allFinite();
 }
 
+// The columns of a block's (p + 1) x p row-major Jacobian into Ceres' per-parameter-block
+// Jacobians: block b takes the next sizes[b] columns; a null block is skipped.
+template <int kBlocks>
+void split_jacobian(
+    const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic,
+                                         Eigen::RowMajor>>& jacobian,
+    const int (&sizes)[kBlocks], double** jacobians) {
+  using Rows = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  Eigen::Index start = 0;
+  for (int b = 0; b < kBlocks; ++b) {
+    if (jacobians[b] != nullptr) {
+      Eigen::Map<Rows>(jacobians[b], jacobian.rows(), sizes[b]) =
+          jacobian.middleCols(start, sizes[b]);
+    }
+    start += sizes[b];
+  }
+}
+
 }  // namespace magcal::internal
 
 #endif  // MAGCAL_SRC_SQUARE_ROOT_FORM_H_

@@ -30,6 +30,21 @@ Eigen::VectorXd joint_weights(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
 // first 9 rows are (b, W upper 6), W = M^-1 at unit field: dM = -M dW M.
 Matrix9d theta_covariance_of(const Eigen::MatrixXd& joint, const Eigen::Matrix3d& shape);
 
+// An aided fit's (b, W at unit field) as summary's calibration, in the conventions of
+// the magnitude-only one (W = F M^-1 with the given field strength, else det W = 1; the
+// options' units), and summary's RMS of |h| after it over raw.
+void set_aided_calibration(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                           const Eigen::Vector3d& offset,
+                           const Eigen::Matrix3d& soft_iron, const FitOptions& options,
+                           FitSummary* summary);
+
+// The calibrated directions of raw under (b, W), zero where a weight is not positive
+// (the samples the magnitude-only fit left out), for the coverage and the heading forms.
+Eigen::Matrix3Xd aided_directions(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
+                                  const Eigen::Vector3d& offset,
+                                  const Eigen::Matrix3d& soft_iron,
+                                  const Eigen::VectorXd& weights);
+
 }  // namespace magcal::internal
 
 #endif  // MAGCAL_SRC_AIDED_START_H_

@@ -70,17 +70,12 @@ FitSummary joint_summary(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
                          FitSummary summary, const FitOptions& options) {
   const Eigen::Matrix3d shape = joint.soft_iron.inverse();  // unit field
   const bool field_given = options.field_strength.has_value();
+  // The rotation leaves |h|, so rms_after, as it is.
+  set_aided_calibration(raw, joint.offset, joint.soft_iron, options, &summary);
   Calibration& c = summary.calibration;
-  c = calibration_from(joint.offset, 0.5 * (shape + shape.transpose()), field_given,
-                       options.field_strength.value_or(0.0));
-  c.raw_units = options.raw_units;
-  c.field_units = field_given ? options.field_units : options.raw_units;
   c.alignment = joint.alignment;
   c.dip = Dip{joint.dip_rad / kDegToRad,
               joint.dip_fixed ? DipSource::kGiven : DipSource::kEstimated};
-  const Eigen::ArrayXd magnitudes = c.apply_batch(raw).colwise().norm().array();
-  summary.rms_after = std::sqrt((magnitudes - c.field_strength).square().mean());
-  summary.rms_after_percent = 100.0 * summary.rms_after / c.field_strength;
 
   const Matrix9d theta = theta_covariance_of(joint.structured_covariance, shape);
   summary.covariance =
@@ -99,11 +94,8 @@ FitSummary joint_summary(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
       summary.time_correlated_structure || joint.time_structure_z > 1.0;
 
   // Calibrated directions (outliers left out) for the coverage and the visited figures.
-  Eigen::Matrix3Xd directions = (joint.soft_iron * (raw.colwise() - joint.offset));
-  directions.colwise().normalize();
-  for (Eigen::Index i = 0; i < weights.size(); ++i) {
-    if (!(weights(i) > 0.0)) directions.col(i).setZero();
-  }
+  const Eigen::Matrix3Xd directions =
+      aided_directions(raw, joint.offset, joint.soft_iron, weights);
   summary.coverage = compute_coverage(directions, options.coverage);
 
   // Over the static samples' attitudes: the joint fit's own figure. Over the visited

@@ -63,11 +63,8 @@ OwnFigures own_figures(const Eigen::Ref<const Eigen::Matrix3Xd>& raw,
   ellipsoid.centre = fit.offset;
   const Eigen::Matrix3d shape = fit.soft_iron.inverse();
   ellipsoid.shape = 0.5 * (shape + shape.transpose());
-  Eigen::Matrix3Xd directions = fit.soft_iron * (raw.colwise() - fit.offset);
-  directions.colwise().normalize();
-  for (Eigen::Index i = 0; i < weights.size(); ++i) {
-    if (!(weights(i) > 0.0)) directions.col(i).setZero();
-  }
+  const Eigen::Matrix3Xd directions =
+      aided_directions(raw, fit.offset, fit.soft_iron, weights);
   HeadingContext context;
   context.inclination_rad = inclination_deg * kPi / 180.0;
   const HeadingErrorForms forms = heading_error_forms(ellipsoid, directions, context);
@@ -91,16 +88,7 @@ void describe(const GyroFitResult& fit, FitSummary::Gyroscope* g) {
 // The gyroscope-aided calibration in the summary, with the figures of gyro_choice.h.
 void adopt(const Eigen::Ref<const Eigen::Matrix3Xd>& raw, const GyroFitResult& fit,
            const OwnFigures& own, const FitOptions& options, FitSummary* summary) {
-  const Eigen::Matrix3d shape = fit.soft_iron.inverse();
-  const bool field_given = options.field_strength.has_value();
-  Calibration c = calibration_from(fit.offset, 0.5 * (shape + shape.transpose()),
-                                   field_given, options.field_strength.value_or(0.0));
-  c.raw_units = summary->calibration.raw_units;
-  c.field_units = summary->calibration.field_units;
-  summary->calibration = c;
-  const Eigen::ArrayXd magnitudes = c.apply_batch(raw).colwise().norm().array();
-  summary->rms_after = std::sqrt((magnitudes - c.field_strength).square().mean());
-  summary->rms_after_percent = 100.0 * summary->rms_after / c.field_strength;
+  set_aided_calibration(raw, fit.offset, fit.soft_iron, options, summary);
   for (double* figure : {&summary->predicted_heading_error_deg,
                          &summary->predicted_heading_error_visited_deg,
                          &summary->predicted_heading_error_sphere_deg}) {
